@@ -1,0 +1,57 @@
+"""The one interface every outer-loop law implements, and the law registry.
+
+A law is a pure object (no rclpy, no clock, no parameters server):
+
+* ``Law.Gains``: a frozen dataclass of its gains (``nmr_msgs_util.gains``);
+* ``Law(gains)``: construct;
+* ``reset()``: forget internal state (integrators, observers, filters);
+* ``compute(t, state, reference) -> ControllerOutput``: one control step at
+  time ``t`` (s) from the measured ``RobotState`` and the ``ReferenceSample``
+  of the same time. ``dt`` for internal integrators is derived from
+  successive ``t`` values.
+
+``measurement`` tells the base node which input the law consumes:
+``'odom'`` (pose and velocity) or ``'pose'`` (pose only, for output feedback).
+"""
+from __future__ import annotations
+
+from typing import Callable, ClassVar, Dict, Protocol, Type
+
+from nmr_msgs_util.types import ControllerOutput, ReferenceSample, RobotState
+
+
+class Law(Protocol):
+    Gains: ClassVar[type]
+    measurement: ClassVar[str]
+
+    def reset(self) -> None: ...
+
+    def compute(self, t: float, state: RobotState,
+                reference: ReferenceSample) -> ControllerOutput: ...
+
+
+_REGISTRY: Dict[str, Type[Law]] = {}
+
+
+def register(name: str) -> Callable[[Type[Law]], Type[Law]]:
+    """Class decorator: make a law available under ``name``."""
+    def add(cls: Type[Law]) -> Type[Law]:
+        if name in _REGISTRY:
+            raise ValueError(f'law {name!r} registered twice')
+        _REGISTRY[name] = cls
+        return cls
+    return add
+
+
+def law_class(name: str) -> Type[Law]:
+    """The law registered as ``name``; ValueError listing the known names."""
+    from nmr_controllers import laws  # noqa: F401  (importing registers them)
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise ValueError(f'unknown law {name!r}; known: {sorted(_REGISTRY)}') from None
+
+
+def law_names():
+    from nmr_controllers import laws  # noqa: F401
+    return sorted(_REGISTRY)

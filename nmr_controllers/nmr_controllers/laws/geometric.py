@@ -1,0 +1,102 @@
+"""Geometric-convergence tracker of seed 001 (the MART-robot paper), eq. (12a,b).
+
+Symbols (seed 001 notation -> meaning, unit):
+
+| paper | here | meaning | unit |
+|---|---|---|---|
+| dx^v, dy^v, dphi^v | error.along_track, .lateral, .heading | p - p_ref in the robot frame, eq. (2), (6) | m, m, rad |
+| dz^v | heading_measure | dphi^v + alpha dy^v sign(v_ref), Sec. 4, eq. (3') | rad |
+| K_x, K_z | k_x, k_z | first-order rates of dx^v and dz^v, eq. (13a,b) | 1/s |
+| alpha | alpha | desired heading error per lateral error | rad/m |
+| K_i | k_i | integral gain on dx^v, Sec. 6.2 | 1/s^2 |
+| omega | state.omega | the robot's *measured* yaw rate | rad/s |
+
+Law (eq. 12a,b, with the optional integral of Sec. 6.2)::
+
+    dv     = -K_x dx^v - (1 - cos dphi^v) v_ref - omega dy^v - K_i * int(dx^v dt)
+    domega = -K_z dz^v - alpha sin(dphi^v) |v_ref| + alpha omega dx^v sign(v_ref)
+    v_d = v_ref + dv,   omega_d = omega_ref + domega
+
+Interpretations (the OCR of seed 001 is partly garbled):
+
+* Error sign. Eq. (2) is read as dp = p - p_ref (robot minus reference);
+  only with that sign do eq. (8a-c) follow from eq. (1) and (6), which we
+  re-derived: d/dt dx^v = v - cos(dphi) v_ref + omega dy^v, etc.
+* Which omega. Eq. (9a), (11b) contain the robot's *actual* yaw rate omega
+  (eq. 8 is kinematics of the real robot), so the linearising terms of eq.
+  (12) use the measured omega (``state.omega``, from odometry). Sec. 3 states
+  the paper's assumption that "v, omega, x, y and phi can all be measured or
+  estimated". Using the commanded omega instead would make eq. (12b)
+  implicit in omega_d (singular at alpha dx^v sign(v_ref) = 1); using
+  omega_ref would leave (omega - omega_ref) dy^v uncancelled.
+* sign(0) = 0: while the reference stands still (v_ref = 0) the lateral
+  coupling is off and dz^v = dphi^v, as eq. (3') literally gives; the lateral
+  error cannot be reduced without motion anyway (Sec. 7, "compensation of
+  the lateral error only starts once the MR starts moving").
+* Integral term: -K_i int dx^v dt (Sec. 6.2 prints "-K_i int dx^v dt" for
+  "the steady-state error of dx^v"); the critically damped choice is
+  K_i = K_x^2 / 4. It is integrated with the step between successive
+  ``compute`` times (rectangle rule), reset by ``reset()``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from nmr_controllers.interface import register
+from nmr_msgs_util.gains import gain, validate
+from nmr_msgs_util.geometry import robot_frame_error
+from nmr_msgs_util.types import ControllerOutput, ReferenceSample, RobotState, VelocityCommand
+
+
+@dataclass(frozen=True)
+class GeometricGains:
+    """Gains of eq. (12a,b); defaults are seed 001 simulations 1-2."""
+
+    k_x: float = gain(5.0, 0.0, 1000.0, '1/s', 'K_x: decay rate of the along-track error, eq. (13a)')
+    k_z: float = gain(5.0, 0.0, 1000.0, '1/s', 'K_z: decay rate of the heading measure dz, eq. (13b)')
+    alpha: float = gain(1.0, 0.0, 100.0, 'rad/m', 'alpha: heading error wanted per metre of lateral error, eq. (3\')')
+    k_i: float = gain(0.0, 0.0, 250000.0, '1/s^2', 'K_i: integral gain on the along-track error (critically damped: K_x^2/4)')
+
+    def __post_init__(self):
+        validate(self)
+
+
+def _sign(value: float) -> float:
+    return math.copysign(1.0, value) if value != 0.0 else 0.0
+
+
+@register('geometric_tracker')
+class GeometricTracker:
+    """Seed 001 eq. (12a,b) tracker; see the module docstring."""
+
+    Gains = GeometricGains
+    measurement = 'odom'
+
+    def __init__(self, gains: GeometricGains = GeometricGains()):
+        self.gains = gains
+        self.reset()
+
+    def reset(self) -> None:
+        self._integral = 0.0
+        self._last_t = None
+
+    def compute(self, t: float, state: RobotState, reference: ReferenceSample) -> ControllerOutput:
+        g = self.gains
+        error = robot_frame_error(state, reference)
+        direction = _sign(reference.v)
+        heading_measure = error.heading + g.alpha * error.lateral * direction
+        if self._last_t is not None and t > self._last_t:
+            self._integral += error.along_track * (t - self._last_t)
+        self._last_t = t
+        omega = state.omega
+        dv = (-g.k_x * error.along_track
+              - (1.0 - math.cos(error.heading)) * reference.v
+              - omega * error.lateral
+              - g.k_i * self._integral)
+        domega = (-g.k_z * heading_measure
+                  - g.alpha * math.sin(error.heading) * abs(reference.v)
+                  + g.alpha * omega * error.along_track * direction)
+        command = VelocityCommand(reference.v + dv, reference.omega + domega)
+        return ControllerOutput(command, error, {
+            'heading_measure': heading_measure, 'along_track_integral': self._integral})

@@ -1,0 +1,105 @@
+"""Kanayama et al. (1990) tracker, as restated in seed 001 App. C, eq. (21a,b).
+
+Kanayama, Kimura, Miyazaki, Noguchi, "A stable tracking control method for
+an autonomous mobile robot", Proc. IEEE ICRA 1990, pp. 384-389.
+
+Symbols (Kanayama / seed 001 notation -> meaning, unit):
+
+| paper | here | meaning | unit |
+|---|---|---|---|
+| e_x, e_y, e_theta (Kanayama) | -error.along_track, -error.lateral, -error.heading | R(theta)^T (p_ref - p): reference minus robot, robot frame | m, m, rad |
+| dx^v, dy^v, dphi^v (seed 001) | error.along_track, .lateral, .heading | p - p_ref in the robot frame, seed 001 eq. (2), (6) | m, m, rad |
+| K_x | k_x | along-track gain | 1/s |
+| K_y | k_y | lateral gain (multiplied by v_ref) | 1/m^2 |
+| K_theta (seed 001: K_phi) | k_theta | heading gain (multiplied by v_ref) | 1/m |
+| v_r, omega_r | reference.v, reference.omega | reference velocities | m/s, rad/s |
+
+Law (Kanayama's own error e = R(theta)^T (p_ref - p))::
+
+    v     = v_r cos(e_theta) + K_x e_x
+    omega = omega_r + v_r (K_y e_y + K_theta sin(e_theta))
+
+which is seed 001 eq. (21a,b) written in seed 001's error dp = p - p_ref
+(dx^v = -e_x, dy^v = -e_y, dphi^v = -e_theta)::
+
+    dv     = -K_x dx^v - (1 - cos dphi^v) v_ref          (v = v_ref + dv)
+    domega = -(K_y dy^v + K_theta sin dphi^v) v_ref       (omega = omega_ref + domega)
+
+Lyapunov function (Kanayama 1990, Prop. 3)::
+
+    V = (e_x^2 + e_y^2)/2 + (1 - cos e_theta)/K_y
+    dV/dt = -K_x e_x^2 - v_r K_theta sin^2(e_theta)/K_y  <= 0   for v_r >= 0
+
+(derived from e_x' = omega e_y - v + v_r cos e_theta,
+e_y' = -omega e_x + v_r sin e_theta, e_theta' = omega_r - omega for the
+ideal unicycle; checked numerically in the tests).
+
+Interpretations and checks:
+
+* Defaults K_x = 10 1/s, K_y = 64 1/m^2, K_theta = 16 1/m are the values of
+  Kanayama et al. 1990 (their simulations). Linearising about e = 0 with
+  constant v_r > 0 gives e_y'' + v_r K_theta e_y' + v_r^2 K_y e_y = 0, which is
+  critically damped iff K_y = K_theta^2 / 4 (16^2/4 = 64: yes), for *every*
+  v_r > 0 (the natural frequency v_r sqrt(K_y) = 8 v_r rad/s scales with v_r);
+  the along-track error decays independently with rate K_x. The paper
+  describes the choice for v_r = 1 m/s.
+* Seed 001's OCR prints "K_x Ax*" and "K_, psin": read as K_x dx^v and
+  K_phi sin(dphi^v) with K_phi = Kanayama's K_theta.
+* The error is computed with the shared ``robot_frame_error`` (p - p_ref,
+  robot frame) and sign-flipped into Kanayama's e; the reported
+  ``TrackingError`` is the shared p - p_ref one.
+* Stability needs v_r >= 0 (Kanayama's assumption v_r > 0). With v_r = 0 the
+  law only corrects the along-track error (omega = omega_r); this is
+  implemented as printed, no sign(v_r) extension.
+* The law needs no measured velocity (pure pose feedback plus reference).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from nmr_controllers.interface import register
+from nmr_msgs_util.gains import gain, validate
+from nmr_msgs_util.geometry import robot_frame_error
+from nmr_msgs_util.types import ControllerOutput, ReferenceSample, RobotState, VelocityCommand
+
+
+@dataclass(frozen=True)
+class KanayamaGains:
+    """Gains of Kanayama's law; defaults are Kanayama et al. 1990."""
+
+    k_x: float = gain(10.0, 0.0, 1000.0, '1/s', 'K_x: along-track error gain')
+    k_y: float = gain(64.0, 0.0, 100000.0, '1/m^2', 'K_y: lateral error gain, times v_ref (critically damped: K_theta^2/4)')
+    k_theta: float = gain(16.0, 0.0, 1000.0, '1/m', 'K_theta: heading error gain, times v_ref')
+
+    def __post_init__(self):
+        validate(self)
+
+
+def lyapunov(error, k_y: float) -> float:
+    """Kanayama's V = (e_x^2 + e_y^2)/2 + (1 - cos e_theta)/K_y (sign-free in e)."""
+    return 0.5 * (error.along_track ** 2 + error.lateral ** 2) + (1.0 - math.cos(error.heading)) / k_y
+
+
+@register('kanayama_tracker')
+class KanayamaTracker:
+    """Kanayama et al. 1990 tracker (seed 001 App. C eq. 21); see the module docstring."""
+
+    Gains = KanayamaGains
+    measurement = 'odom'
+
+    def __init__(self, gains: KanayamaGains = KanayamaGains()):
+        self.gains = gains
+        self.reset()
+
+    def reset(self) -> None:
+        pass  # memoryless law
+
+    def compute(self, t: float, state: RobotState, reference: ReferenceSample) -> ControllerOutput:
+        g = self.gains
+        error = robot_frame_error(state, reference)
+        e_x, e_y, e_theta = -error.along_track, -error.lateral, -error.heading
+        v = reference.v * math.cos(e_theta) + g.k_x * e_x
+        omega = reference.omega + reference.v * (g.k_y * e_y + g.k_theta * math.sin(e_theta))
+        return ControllerOutput(VelocityCommand(v, omega), error, {
+            'lyapunov': lyapunov(error, g.k_y) if g.k_y > 0 else float('nan')})

@@ -1,0 +1,5 @@
+"""Make the shared closed-loop helper importable as ``closed_loop``."""
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(__file__))

@@ -1,0 +1,92 @@
+"""rosbag2-compatible MCAP bags: write raw CDR, read back deserialised (no rclpy).
+
+A bag is a directory with ``metadata.yaml`` and ``<name>_0.mcap`` (schema
+encoding ``ros2msg``, message encoding ``cdr``), as ``ros2 bag record -s mcap``
+writes it; rosbags, mcap_ros2, Foxglove and ``ros2 bag`` read it. Message
+types come from the rosbags Jazzy typestore, so no ROS install is needed to
+read or write. Nothing from a bag is ever evaluated or unpickled: messages are
+decoded by the CDR schema only.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Dict, Iterable, Iterator, NamedTuple, Optional, Sequence
+
+from rosbags.interfaces import Qos
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
+from rosbags.rosbag2.writer import CompressionFormat, CompressionMode
+from rosbags.typesys import Stores, get_typestore
+
+from nmr_msgs_util.errors import NmrError
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+class BagError(NmrError, RuntimeError):
+    """A bag that cannot be opened, read or written (one-line message)."""
+
+
+class BagWriter:
+    """Writes serialised messages to a new MCAP bag directory at ``path``."""
+
+    def __init__(self, path: Path | str, compress: bool = False):
+        self.path = Path(path)
+        if self.path.exists():
+            raise BagError(f'{self.path} exists already; choose a new output directory')
+        self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        if compress:
+            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        self._writer.open()
+        self._connections: Dict[str, object] = {}
+        self.counts: Dict[str, int] = {}
+
+    def add_topic(self, topic: str, msgtype: str, qos: Sequence[Qos] = ()) -> None:
+        if topic in self._connections:
+            return
+        if msgtype not in TYPESTORE.fielddefs:
+            raise BagError(f'{topic}: message type {msgtype} is unknown to the Jazzy typestore')
+        self._connections[topic] = self._writer.add_connection(
+            topic, msgtype, typestore=TYPESTORE, offered_qos_profiles=list(qos))
+        self.counts[topic] = 0
+
+    def has_topic(self, topic: str) -> bool:
+        return topic in self._connections
+
+    def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
+        self._writer.write(self._connections[topic], int(timestamp_ns), data)
+        self.counts[topic] += 1
+
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+
+
+class BagMessage(NamedTuple):
+    topic: str
+    msgtype: str
+    timestamp_ns: int
+    message: object
+
+
+def read_messages(path: Path | str, topics: Optional[Iterable[str]] = None) -> Iterator[BagMessage]:
+    """Every message of the bag in log-time order, decoded with the Jazzy typestore."""
+    wanted = None if topics is None else set(topics)
+    try:
+        with Reader(Path(path)) as reader:
+            connections = [c for c in reader.connections if wanted is None or c.topic in wanted]
+            for conn, timestamp, raw in reader.messages(connections=connections):
+                yield BagMessage(conn.topic, conn.msgtype, timestamp,
+                                 TYPESTORE.deserialize_cdr(raw, conn.msgtype))
+    except BagError:
+        raise
+    except Exception as exc:  # rosbags raises several unrelated types for bad input
+        raise BagError(f'{path}: not a readable rosbag2 bag ({type(exc).__name__}: {exc})') from None
+
+
+def topic_counts(path: Path | str) -> Dict[str, int]:
+    try:
+        with Reader(Path(path)) as reader:
+            return {c.topic: c.msgcount for c in reader.connections}
+    except Exception as exc:
+        raise BagError(f'{path}: not a readable rosbag2 bag ({type(exc).__name__}: {exc})') from None

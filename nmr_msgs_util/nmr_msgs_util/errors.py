@@ -1,0 +1,13 @@
+"""Errors a user can cause: reported as one line and a non-zero exit, never a traceback."""
+
+
+class NmrError(Exception):
+    """Base of every error a tool or node reports to its user as one line."""
+
+
+class FatalError(NmrError, RuntimeError):
+    """A node cannot go on (e.g. a lockstep peer stopped answering)."""
+
+
+class Completed(Exception):
+    """A node finished its job (e.g. the simulated duration): a clean exit, code 0."""

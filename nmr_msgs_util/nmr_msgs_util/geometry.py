@@ -1,0 +1,90 @@
+"""Planar geometry shared by the cores: angle wrapping and the pose error."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from nmr_msgs_util.types import ReferenceSample, RobotState, TrackingError
+
+TWO_PI = 2.0 * math.pi
+
+
+def wrap_angle(angle):
+    """Wrap an angle (rad, scalar or array) to [-pi, pi)."""
+    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def robot_frame_error(state: RobotState, reference: ReferenceSample) -> TrackingError:
+    """p - p_ref rotated into the robot frame: seed 001 eq. (2), (3), (6).
+
+    dx^v = cos(yaw) dx + sin(yaw) dy
+    dy^v = -sin(yaw) dx + cos(yaw) dy
+    dphi^v = wrap(yaw - yaw_ref)
+    Works element-wise on arrays.
+    """
+    dx = np.asarray(state.x) - reference.x
+    dy = np.asarray(state.y) - reference.y
+    c, s = np.cos(state.yaw), np.sin(state.yaw)
+    along = c * dx + s * dy
+    lateral = -s * dx + c * dy
+    heading = wrap_angle(np.asarray(state.yaw) - reference.yaw)
+    if np.ndim(along) == 0:
+        return TrackingError(float(along), float(lateral), float(heading))
+    return TrackingError(along, lateral, heading)
+
+
+def unicycle_step(x, y, yaw, v, omega, h):
+    """Exact unicycle pose after time ``h`` (s) at constant v (m/s), omega (rad/s).
+
+    The exact arc, written in its chord form, which is well conditioned for
+    every omega including 0::
+
+        dtheta = omega h
+        x += v h sinc(dtheta/2) cos(yaw + dtheta/2)
+        y += v h sinc(dtheta/2) sin(yaw + dtheta/2)
+        yaw = wrap(yaw + dtheta)         # to [-pi, pi)
+
+    identical to ``x += v/omega (sin(yaw + omega h) - sin(yaw))`` etc.
+    Returns ``(x, y, yaw)``: floats for scalar input, arrays otherwise.
+    """
+    inputs = (x, y, yaw, v, omega, h)
+    x, y, yaw, v, omega, h = (np.asarray(value, dtype=float) for value in inputs)
+    dtheta = omega * h
+    half = 0.5 * dtheta
+    chord = v * h * np.sinc(half / np.pi)
+    mid = yaw + half
+    new_x = x + chord * np.cos(mid)
+    new_y = y + chord * np.sin(mid)
+    new_yaw = (yaw + dtheta + np.pi) % TWO_PI - np.pi
+    if all(np.ndim(value) == 0 for value in inputs):
+        return float(new_x), float(new_y), float(new_yaw)
+    return new_x, new_y, new_yaw
+
+
+def wrap_scalar(angle: float) -> float:
+    """``wrap_angle`` for one float, without numpy's per-call cost: [-pi, pi)."""
+    return (angle + math.pi) % TWO_PI - math.pi
+
+
+def unicycle_step_scalar(x: float, y: float, yaw: float, v: float, omega: float, h: float):
+    """Plain-float version of :func:`unicycle_step`."""
+    dtheta = omega * h
+    half = 0.5 * dtheta
+    sinc = math.sin(half) / half if half != 0.0 else 1.0
+    chord = v * h * sinc
+    mid = yaw + half
+    return (x + chord * math.cos(mid), y + chord * math.sin(mid),
+            (yaw + dtheta + math.pi) % TWO_PI - math.pi)
+
+
+def advance_reference(sample: ReferenceSample, h: float) -> ReferenceSample:
+    """``sample`` moved by h seconds along its own arc (v, omega held constant).
+
+    Exact for lines and circles; for other references the error is of order
+    h^2 * (v_dot, v omega_dot), used only to bridge the small offset between
+    a reference stamp and a state stamp.
+    """
+    x, y, yaw = unicycle_step(sample.x, sample.y, sample.yaw, sample.v, sample.omega, h)
+    return ReferenceSample(x, y, yaw, sample.v + sample.v_dot * h, sample.omega + sample.omega_dot * h,
+                           sample.v_dot, sample.omega_dot)

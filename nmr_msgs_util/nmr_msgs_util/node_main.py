@@ -1,0 +1,50 @@
+"""The one ``main`` of every nmr node: --help, init, spin, clean shutdown."""
+from __future__ import annotations
+
+import sys
+from typing import Callable, Optional, Sequence
+
+import rclpy
+from rclpy.executors import ExternalShutdownException
+
+from nmr_msgs_util.errors import Completed, NmrError
+
+
+def _wants_help(argv: Sequence[str]) -> bool:
+    user = list(argv[1:])
+    if '--ros-args' in user:
+        user = user[:user.index('--ros-args')]
+    return any(a in ('-h', '--help') for a in user)
+
+
+def run_node(node_class: Callable[..., 'rclpy.node.Node'], args: Optional[Sequence[str]] = None,
+             **kwargs) -> int:
+    """Spin ``node_class(**kwargs)`` until SIGINT/SIGTERM; exit code 2 on an ``NmrError``.
+
+    ``--help`` prints the node class docstring (its topics and parameters).
+    """
+    argv = list(sys.argv if args is None else args)
+    if _wants_help(argv):
+        print(node_class.__doc__ or node_class.__name__)
+        return 0
+    rclpy.init(args=argv)
+    node = None
+    code = 0
+    try:
+        node = node_class(**kwargs)
+        rclpy.spin(node)
+    except Completed as done:
+        node.get_logger().info(f'done: {done}')
+    except NmrError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            close = getattr(node, 'close', None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

@@ -1,0 +1,109 @@
+"""``ros2 run nmr_msgs_util record``: record topics to a rosbag2 MCAP bag.
+
+Subscribes to every matching topic as it appears (raw CDR, no
+deserialisation), with a QoS compatible with its publishers (transient-local
+when all of them are), and stores the publishers' QoS in the metadata.
+SIGINT or SIGTERM closes the bag completely. Message log times are the
+recorder's clock: sim time under ``use_sim_time``.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import re
+import sys
+from typing import List, Optional
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+from nmr_msgs_util.bag_io import BagWriter
+from nmr_msgs_util.node_main import run_node
+
+HIDDEN = ('/rosout', '/parameter_events')
+
+
+def message_class(msgtype: str):
+    """The Python class of 'pkg/msg/Name' (no rosidl_runtime_py here)."""
+    package, _, name = msgtype.split('/')
+    return getattr(importlib.import_module(f'{package}.msg'), name)
+
+
+def _bag_qos(profile) -> Qos:
+    def t(duration):
+        ns = duration.nanoseconds
+        return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
+    return Qos(QosHistory(int(profile.history)), profile.depth, QosReliability(int(profile.reliability)),
+               QosDurability(int(profile.durability)), t(profile.deadline), t(profile.lifespan),
+               QosLiveliness(int(profile.liveliness)), t(profile.liveliness_lease_duration), False)
+
+
+class Recorder(Node):
+    """Records topics to a rosbag2 MCAP bag; see ``record --help``."""
+
+    def __init__(self, output: str, topics: List[str], regex: Optional[str], record_all: bool,
+                 compress: bool = False):
+        super().__init__('recorder')
+        self._topics = {self.resolve_topic_name(t) for t in topics}
+        self._regex = re.compile(regex) if regex else None
+        self._all = record_all
+        self._writer = BagWriter(output, compress=compress)
+        self._recorded = {}
+        self._discover()
+        self.create_timer(0.1, self._discover)
+
+    def _wanted(self, topic: str) -> bool:
+        if topic in self._topics:
+            return True
+        if topic in HIDDEN:
+            return False
+        return self._all or bool(self._regex and self._regex.search(topic))
+
+    def _discover(self) -> None:
+        for topic, types in self.get_topic_names_and_types():
+            if topic in self._recorded or not self._wanted(topic):
+                continue
+            publishers = self.get_publishers_info_by_topic(topic)
+            if not publishers:
+                continue
+            msgtype = types[0]
+            profiles = [p.qos_profile for p in publishers]
+            latched = all(p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in profiles)
+            reliable = all(p.reliability == ReliabilityPolicy.RELIABLE for p in profiles)
+            qos = QoSProfile(depth=1000,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+                             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT)
+            self._writer.add_topic(topic, msgtype, [_bag_qos(p) for p in profiles])
+            self._recorded[topic] = self.create_subscription(
+                message_class(msgtype), topic, lambda data, t=topic: self._write(t, data), qos, raw=True)
+            self.get_logger().info(f'recording {topic} [{msgtype}]')
+
+    def _write(self, topic: str, data: bytes) -> None:
+        self._writer.write(topic, self.get_clock().now().nanoseconds, data)
+
+    def close(self) -> None:
+        self._writer.close()
+        total = sum(self._writer.counts.values())
+        self.get_logger().info(f'bag closed: {total} messages in {self._writer.path}')
+
+
+def main(args: Optional[List[str]] = None) -> int:
+    argv = list(sys.argv if args is None else args)
+    cut = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
+    parser = argparse.ArgumentParser(prog='record', description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('topics', nargs='*', help='topics to record (relative names resolve in the namespace)')
+    parser.add_argument('-o', '--output', required=True, help='new bag directory to create')
+    parser.add_argument('-a', '--all', action='store_true', help='record every topic (except /rosout, /parameter_events)')
+    parser.add_argument('-e', '--regex', help='record topics matching this regular expression')
+    parser.add_argument('--compress', action='store_true', help='zstd-compress the MCAP chunks')
+    opts = parser.parse_args(argv[1:cut])
+    if not (opts.topics or opts.all or opts.regex):
+        parser.error('give topics, --all or --regex')
+    return run_node(Recorder, [argv[0]] + argv[cut:], output=opts.output, topics=opts.topics,
+                    regex=opts.regex, record_all=opts.all, compress=opts.compress)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,104 @@
+"""Map validated dataclasses (``nmr_msgs_util.gains``) to declared ROS parameters.
+
+One helper for every node: each dataclass field becomes a parameter with a
+descriptor (description with unit, range or allowed values, read-only flag).
+Invalid start-up values raise ``ParameterError`` naming the parameter and its
+range; live changes are validated as a whole set before they are accepted.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any, Callable, Iterable, Optional
+
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.exceptions import ParameterException
+from rclpy.node import Node
+
+from nmr_msgs_util.errors import NmrError
+
+
+class ParameterError(NmrError, ValueError):
+    """A parameter value refused at start-up (the message names it)."""
+
+
+def descriptor(description: str, unit: str = '', low: Optional[float] = None,
+               high: Optional[float] = None, options: Iterable[str] = (),
+               read_only: bool = False, integer: bool = False) -> ParameterDescriptor:
+    text = f'{description} [{unit}]' if unit else description
+    d = ParameterDescriptor(description=text, read_only=read_only)
+    options = tuple(options)
+    if options:
+        d.additional_constraints = f'one of {list(options)}'
+    if low is not None and high is not None:
+        d.additional_constraints = f'range [{low}, {high}] {unit}'.strip()
+        if integer:
+            d.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
+        elif math.isfinite(low) and math.isfinite(high):
+            d.floating_point_range = [FloatingPointRange(from_value=float(low), to_value=float(high), step=0.0)]
+    return d
+
+
+def declare(node: Node, name: str, default: Any, description: str, unit: str = '',
+            low=None, high=None, options: Iterable[str] = (), read_only: bool = False):
+    """Declare one parameter and return its value, refusing it when out of range."""
+    options = tuple(options)
+    integer = isinstance(default, int) and not isinstance(default, bool)
+    desc = descriptor(description, unit, low, high, options, read_only, integer)
+    try:
+        value = node.declare_parameter(name, default, desc).value
+    except ParameterException as exc:
+        raise ParameterError(f'parameter {name!r}: {exc}') from None
+    check(name, value, unit, low, high, options)
+    return value
+
+
+def check(name: str, value: Any, unit: str = '', low=None, high=None, options=()) -> None:
+    if options and value not in options:
+        raise ParameterError(f'parameter {name!r}={value!r} is not one of {list(options)}')
+    if low is not None and high is not None and not isinstance(value, (str, list)):
+        if not (math.isfinite(value) or math.isinf(high)) or not low <= value <= high:
+            raise ParameterError(f'parameter {name!r}={value!r} is outside [{low}, {high}] {unit}'.rstrip())
+
+
+class DataclassParameters:
+    """Declares the fields of a ``gains``-style dataclass as ``prefix + field``.
+
+    ``value`` is the current validated instance. Live changes of these
+    parameters are accepted only if the whole updated set validates; then
+    ``on_change(new_instance)`` is called.
+    """
+
+    def __init__(self, node: Node, cls, prefix: str = '', read_only: bool = False,
+                 on_change: Optional[Callable[[Any], None]] = None):
+        self._cls, self._prefix, self._on_change = cls, prefix, on_change
+        values = {}
+        for f in dataclasses.fields(cls):
+            meta = f.metadata
+            values[f.name] = declare(
+                node, prefix + f.name, f.default, meta.get('description', f.name), meta.get('unit', ''),
+                meta.get('low'), meta.get('high'), meta.get('options', ()), read_only)
+        self.value = self._build(values)
+        if not read_only:
+            node.add_on_set_parameters_callback(self._on_set)
+
+    def _build(self, values):
+        try:
+            return self._cls(**values)
+        except ValueError as exc:
+            raise ParameterError(f'parameter {self._prefix}{exc}') from None
+
+    def _on_set(self, parameters) -> SetParametersResult:
+        names = {f.name for f in dataclasses.fields(self._cls)}
+        mine = {p.name[len(self._prefix):]: p.value for p in parameters
+                if p.name.startswith(self._prefix) and p.name[len(self._prefix):] in names}
+        if not mine:
+            return SetParametersResult(successful=True)
+        try:
+            new = dataclasses.replace(self.value, **mine)
+        except (ValueError, TypeError) as exc:
+            return SetParametersResult(successful=False, reason=f'{self._prefix}{exc}')
+        self.value = new
+        if self._on_change is not None:
+            self._on_change(new)
+        return SetParametersResult(successful=True)

@@ -1,0 +1,233 @@
+"""``diff_drive_sim``: the simulated non-ideal robot as a ROS node (thin)."""
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from typing import Optional
+
+from geometry_msgs.msg import PoseWithCovarianceStamped, Twist, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.qos import qos_profile_sensor_data
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from nmr_msgs_util import conversions as conv
+from nmr_msgs_util.errors import Completed, FatalError
+from nmr_msgs_util.node_main import run_node
+from nmr_msgs_util.ros_params import ParameterError, declare
+from nmr_msgs_util.types import VelocityCommand
+from nmr_sim.plant import DiffDrivePlant, PlantParams, PRESETS, params_from_preset
+
+NS = 1e-9
+ZERO = VelocityCommand(0.0, 0.0)
+RETRANSMIT_S = 0.1
+# odometry covariance: small on the measured axes, large on the unobservable ones (REP-105 style)
+ODOM_POSE_COV = [1e-4, 0, 0, 0, 0, 0, 0, 1e-4, 0, 0, 0, 0, 0, 0, 1e6, 0, 0, 0,
+                 0, 0, 0, 1e6, 0, 0, 0, 0, 0, 0, 1e6, 0, 0, 0, 0, 0, 0, 1e-3]
+ODOM_TWIST_COV = [1e-4, 0, 0, 0, 0, 0, 0, 1e6, 0, 0, 0, 0, 0, 0, 1e6, 0, 0, 0,
+                  0, 0, 0, 1e6, 0, 0, 0, 0, 0, 0, 1e6, 0, 0, 0, 0, 0, 0, 1e-3]
+
+
+class PlantNode(Node):
+    """Simulated differential-drive robot behind a non-ideal inner velocity loop.
+
+    Subscribes: cmd_vel (geometry_msgs/TwistStamped; Twist if stamped_cmd_vel:=false)
+    Publishes:  odom (nav_msgs/Odometry, odom -> base_link, with covariance; wheel odometry)
+                ground_truth (nav_msgs/Odometry, true pose and velocity)
+                wheel_states (sensor_msgs/JointState: left/right position, velocity, effort)
+                pose_measurement (geometry_msgs/PoseWithCovarianceStamped, noisy pose only)
+                /clock (rosgraph_msgs/Clock) in lockstep mode
+
+    Time modes (time_mode):
+      real_time  integrate on a wall timer at `rate`, with the latest command;
+                 a command older than cmd_vel_timeout stops the robot.
+      lockstep   own /clock: publish the state stamped t, wait for the command
+                 stamped t, integrate to t + 1/rate. No answer within
+                 lockstep_timeout (wall s) ends the node with an error.
+    Bad commands (non-finite, |v| > max_command_linear, |omega| > max_command_angular)
+    are rejected with a warning and replaced by a stop.
+
+    Parameters: preset (ideal | paper_deadband | mart_like | harsh) and every plant
+    parameter of nmr_sim.plant.PlantParams (explicit values override the preset),
+    plus rate [Hz], time_mode, duration [s], cmd_vel_timeout [s], stamped_cmd_vel,
+    seed, initial_pose [x m, y m, yaw rad], pose_measurement_rate [Hz],
+    max_command_linear [m/s], max_command_angular [rad/s], lockstep_timeout [s],
+    startup_timeout [s], lockstep_wait_for [topics], odom_frame, base_frame. All read-only.
+    """
+
+    def __init__(self):
+        super().__init__('diff_drive_sim')
+        preset = declare(self, 'preset', 'ideal', 'plant preset; explicit parameters override it',
+                         options=sorted(PRESETS), read_only=True)
+        base = params_from_preset(preset)
+        values = {}
+        for f in dataclasses.fields(PlantParams):
+            m = f.metadata
+            values[f.name] = declare(self, f.name, getattr(base, f.name), m['description'], m['unit'],
+                                     m.get('low'), m.get('high'), m.get('options', ()), read_only=True)
+        try:
+            params = PlantParams(**values)
+        except ValueError as exc:
+            raise ParameterError(f'parameter {exc}') from None
+        ro = dict(read_only=True)
+        self._rate = declare(self, 'rate', 100.0, 'integration and publish rate', 'Hz', 1.0, 10000.0, **ro)
+        self._mode = declare(self, 'time_mode', 'real_time', 'real_time: wall timer; lockstep: own /clock',
+                             options=('real_time', 'lockstep'), **ro)
+        self._duration = declare(self, 'duration', 0.0, 'simulated time after which the node exits; 0 = run forever',
+                                 's', 0.0, 1e7, **ro)
+        self._cmd_timeout_ns = int(declare(self, 'cmd_vel_timeout', 0.5, 'stop the robot when the last command is older',
+                                           's', 0.001, 60.0, **ro) / NS)
+        self._stamped = declare(self, 'stamped_cmd_vel', True, 'cmd_vel is TwistStamped (else Twist)', **ro)
+        seed = declare(self, 'seed', 0, 'seed of every noise source', '', 0, 2 ** 31 - 1, **ro)
+        pose = declare(self, 'initial_pose', [0.0, 0.0, 0.0], 'initial [x, y, yaw] in odom', '[m, m, rad]', **ro)
+        pose_rate = declare(self, 'pose_measurement_rate', 20.0, 'rate of pose_measurement (lockstep: every step); 0 = off',
+                            'Hz', 0.0, 10000.0, **ro)
+        self._max_v = declare(self, 'max_command_linear', 10.0, 'larger |v| commands are rejected', 'm/s', 0.0, 1e3, **ro)
+        self._max_w = declare(self, 'max_command_angular', 20.0, 'larger |omega| commands are rejected', 'rad/s', 0.0, 1e3, **ro)
+        self._lockstep_timeout = declare(self, 'lockstep_timeout', 5.0, 'lockstep: longest wait for a command',
+                                         's', 0.01, 3600.0, **ro)
+        self._startup_timeout = declare(self, 'startup_timeout', 60.0, 'lockstep: longest wait for a controller',
+                                        's', 0.01, 3600.0, **ro)
+        self._wait_for = declare(self, 'lockstep_wait_for', ['odom'],
+                                 'lockstep: topics of this node that need a subscriber before the first step', **ro)
+        self._odom_frame = declare(self, 'odom_frame', 'odom', 'world (odometry) frame id', **ro)
+        self._base_frame = declare(self, 'base_frame', 'base_link', 'robot body frame id', **ro)
+        if len(pose) != 3 or not all(math.isfinite(p) for p in pose):
+            raise ParameterError(f'parameter initial_pose={list(pose)} must be 3 finite numbers [x, y, yaw]')
+        if self._mode == 'lockstep' and not self._stamped:
+            raise ParameterError('parameter stamped_cmd_vel=false: lockstep needs stamped commands')
+
+        self.plant = DiffDrivePlant(params, tuple(pose), seed)
+        self._position_std, self._yaw_std = params.pose_noise_position, params.pose_noise_yaw
+        self._dt_ns = int(round(1e9 / self._rate))
+        self._pose_every = 0 if pose_rate == 0 else (1 if self._mode == 'lockstep'
+                                                     else max(1, round(self._rate / pose_rate)))
+        self._command = ZERO
+        self._command_ns: Optional[int] = None  # receive time (real time) of the command in use
+        self._steps = 0
+        self.rejected = 0
+
+        self._odom_pub = self.create_publisher(Odometry, 'odom', 10)
+        self._truth_pub = self.create_publisher(Odometry, 'ground_truth', 10)
+        self._wheels_pub = self.create_publisher(JointState, 'wheel_states', 10)
+        self._pose_pub = self.create_publisher(PoseWithCovarianceStamped, 'pose_measurement',
+                                               qos_profile_sensor_data)
+        self.create_subscription(TwistStamped if self._stamped else Twist, 'cmd_vel', self._on_cmd, 10)
+        if self._mode == 'lockstep':
+            self._clock_pub = self.create_publisher(Clock, '/clock', 10)
+            self._sim_ns = 0
+            self._published_at: Optional[float] = None
+            self._started_at = time.monotonic()
+            self.create_timer(RETRANSMIT_S, self._lockstep_watchdog)
+        else:
+            self._last_tick_ns: Optional[int] = None
+            self._start_ns = self.get_clock().now().nanoseconds
+            self.create_timer(1.0 / self._rate, self._on_tick)
+        self.get_logger().info(f'preset {preset}, {self._mode} at {self._rate} Hz, seed {seed}')
+
+    # -- commands -------------------------------------------------------------
+    def _valid(self, command: VelocityCommand) -> bool:
+        ok = (math.isfinite(command.v) and math.isfinite(command.omega)
+              and abs(command.v) <= self._max_v and abs(command.omega) <= self._max_w)
+        if not ok:
+            self.rejected += 1
+            self.get_logger().warn(f'rejected cmd_vel v={command.v}, omega={command.omega}: stopping',
+                                   throttle_duration_sec=1.0)
+        return ok
+
+    def _on_cmd(self, msg) -> None:
+        command = conv.cmd_vel_to_command(msg)
+        command = command if self._valid(command) else ZERO
+        if self._mode == 'lockstep':
+            if conv.stamp_to_ns(msg.header.stamp) == self._sim_ns and self._published_at is not None:
+                self._advance(command)
+            return
+        self._command = command
+        self._command_ns = self.get_clock().now().nanoseconds
+
+    # -- publishing -------------------------------------------------------------
+    def _publish_state(self, stamp_ns: int) -> None:
+        s = self.plant.state
+        self._odom_pub.publish(conv.make_odometry(
+            stamp_ns, self._odom_frame, self._base_frame, s.odom_x, s.odom_y, s.odom_yaw,
+            s.odom_v, s.odom_omega, ODOM_POSE_COV, ODOM_TWIST_COV))
+        self._truth_pub.publish(conv.make_odometry(
+            stamp_ns, self._odom_frame, self._base_frame, s.x, s.y, s.yaw, s.v, s.omega))
+        wheels = JointState()
+        wheels.header.stamp = conv.ns_to_stamp(stamp_ns)
+        wheels.header.frame_id = self._base_frame
+        wheels.name = ['left_wheel_joint', 'right_wheel_joint']
+        wheels.position = [float(w) for w in s.wheel_position]
+        wheels.velocity = [float(w) for w in s.wheel_velocity]
+        wheels.effort = [float(w) for w in s.wheel_effort]
+        self._wheels_pub.publish(wheels)
+
+    def _publish_pose_measurement(self, stamp_ns: int) -> None:
+        if self._pose_every and self._steps % self._pose_every == 0:
+            x, y, yaw = self.plant.measure_pose()
+            self._pose_pub.publish(conv.make_pose_measurement(
+                stamp_ns, self._odom_frame, x, y, yaw, self._position_std, self._yaw_std))
+
+    # -- real time ----------------------------------------------------------------
+    def _on_tick(self) -> None:
+        now = self.get_clock().now().nanoseconds
+        if self._last_tick_ns is not None:
+            # the real elapsed time, bounded so a stalled process does not jump
+            dt = min(now - self._last_tick_ns, 5 * self._dt_ns) * NS
+            stale = self._command_ns is None or now - self._command_ns > self._cmd_timeout_ns
+            if stale and self._command != ZERO:
+                self.get_logger().warn('cmd_vel timed out: stopping the robot')
+                self._command = ZERO
+            self.plant.step(self._command, dt)
+            self._steps += 1
+        self._last_tick_ns = now
+        self._publish_pose_measurement(now)
+        self._publish_state(now)
+        if self._duration and (now - self._start_ns) * NS >= self._duration:
+            raise Completed(f'simulated {self._duration} s')
+
+    # -- lockstep ----------------------------------------------------------------
+    def _publish_step(self) -> None:
+        self._clock_pub.publish(Clock(clock=conv.ns_to_stamp(self._sim_ns)))
+        self._publish_pose_measurement(self._sim_ns)
+        self._publish_state(self._sim_ns)
+        self._published_at = time.monotonic()
+
+    def _advance(self, command: VelocityCommand) -> None:
+        self.plant.step(command, self._dt_ns * NS)
+        self._steps += 1
+        self._sim_ns += self._dt_ns
+        if self._duration and self._sim_ns * NS >= self._duration - 1e-12:
+            self._clock_pub.publish(Clock(clock=conv.ns_to_stamp(self._sim_ns)))
+            self._publish_state(self._sim_ns)
+            raise Completed(f'simulated {self._sim_ns * NS:.3f} s in {self._steps} lockstep steps')
+        self._publish_step()
+
+    def _lockstep_watchdog(self) -> None:
+        now = time.monotonic()
+        if self._published_at is None:
+            if self.count_publishers('cmd_vel') > 0 and all(
+                    self.count_subscribers(topic) > 0 for topic in self._wait_for):
+                self._publish_step()
+            elif now - self._started_at > self._startup_timeout:
+                raise FatalError(f'lockstep: no cmd_vel publisher or no subscriber on {list(self._wait_for)} '
+                                 f'after {self._startup_timeout} s')
+            return
+        waited = now - self._published_at
+        if waited > self._lockstep_timeout:
+            raise FatalError(f'lockstep: no cmd_vel stamped {self._sim_ns * NS:.3f} s within '
+                             f'{self._lockstep_timeout} s; is the controller running with lockstep:=true?')
+        if waited > RETRANSMIT_S:
+            # the reference node may have missed this tick while it was being discovered;
+            # only /clock is re-sent, so recorded state topics hold each stamp once
+            self._clock_pub.publish(Clock(clock=conv.ns_to_stamp(self._sim_ns)))
+
+    @property
+    def steps(self) -> int:
+        return self._steps
+
+
+def main(args=None) -> int:
+    return run_node(PlantNode, args)
