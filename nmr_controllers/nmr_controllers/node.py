@@ -5,6 +5,7 @@ from typing import Optional
 
 from geometry_msgs.msg import AccelStamped, PoseWithCovarianceStamped, Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import qos_profile_sensor_data
 
@@ -40,7 +41,8 @@ class ControllerNode(Node):
       input_timeout [s] zero command when the state or reference is older
       max_linear [m/s], max_angular [rad/s], max_linear_accel [m/s^2],
       max_angular_accel [rad/s^2]: command saturation
-      stamped_cmd_vel [bool] (read-only), base_frame (read-only)
+      stamped_cmd_vel [bool] (read-only), base_frame (read-only),
+      wait_for_subscribers (lockstep: cmd_vel subscribers before the first command)
     """
 
     def __init__(self, law_name: str):
@@ -59,6 +61,9 @@ class ControllerNode(Node):
         self._stamped = declare(self, 'stamped_cmd_vel', True, 'publish TwistStamped (else Twist)',
                                 read_only=True)
         self._base_frame = declare(self, 'base_frame', 'base_link', 'robot body frame id', read_only=True)
+        self._wait_for = declare(self, 'wait_for_subscribers', 1,
+                                 'lockstep: cmd_vel subscribers (plant, recorder) needed before the first command',
+                                 '', 0, 1000, read_only=True)
 
         self._pose_only = cls.measurement == 'pose'
         self._state: Optional[RobotState] = None
@@ -78,7 +83,10 @@ class ControllerNode(Node):
         self.create_subscription(Odometry, 'odom', self._on_odom, 10)
         self.create_subscription(Odometry, 'reference', self._on_reference, 50)
         self.create_subscription(AccelStamped, 'reference_accel', self._on_accel, 50)
-        if not self._lockstep:
+        if self._lockstep:
+            # sim time stands still while the plant waits for us: poll the gate on the wall clock
+            self.create_timer(0.05, self._try_lockstep, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        else:
             self.create_timer(1.0 / rate, self._on_timer)
         self.get_logger().info(f'{law_name}: {self._gains.value}, {"lockstep" if self._lockstep else f"{rate} Hz"}')
 
@@ -127,6 +135,8 @@ class ControllerNode(Node):
     def _try_lockstep(self) -> None:
         tick = self._tick_stamp
         if tick is None or tick == self._last_computed or self._state is None:
+            return
+        if self._last_computed is None and self._cmd_pub.get_subscription_count() < self._wait_for:
             return
         newest = self._references.newest_stamp()
         if newest is None or newest < tick:

@@ -90,8 +90,9 @@ class PlantNode(Node):
                                          's', 0.01, 3600.0, **ro)
         self._startup_timeout = declare(self, 'startup_timeout', 60.0, 'lockstep: longest wait for a controller',
                                         's', 0.01, 3600.0, **ro)
-        self._wait_for = declare(self, 'lockstep_wait_for', ['odom'],
-                                 'lockstep: topics of this node that need a subscriber before the first step', **ro)
+        self._wait_for = _subscriber_counts(declare(
+            self, 'lockstep_wait_for', ['odom'],
+            "lockstep: 'topic' or 'topic:count' subscribers needed before the first step", **ro))
         self._odom_frame = declare(self, 'odom_frame', 'odom', 'world (odometry) frame id', **ro)
         self._base_frame = declare(self, 'base_frame', 'base_link', 'robot body frame id', **ro)
         if len(pose) != 3 or not all(math.isfinite(p) for p in pose):
@@ -209,10 +210,10 @@ class PlantNode(Node):
         now = time.monotonic()
         if self._published_at is None:
             if self.count_publishers('cmd_vel') > 0 and all(
-                    self.count_subscribers(topic) > 0 for topic in self._wait_for):
+                    self.count_subscribers(topic) >= n for topic, n in self._wait_for.items()):
                 self._publish_step()
             elif now - self._started_at > self._startup_timeout:
-                raise FatalError(f'lockstep: no cmd_vel publisher or no subscriber on {list(self._wait_for)} '
+                raise FatalError(f'lockstep: no cmd_vel publisher or too few subscribers on {self._wait_for} '
                                  f'after {self._startup_timeout} s')
             return
         waited = now - self._published_at
@@ -227,6 +228,16 @@ class PlantNode(Node):
     @property
     def steps(self) -> int:
         return self._steps
+
+
+def _subscriber_counts(entries) -> dict:
+    counts = {}
+    for entry in entries:
+        topic, _, count = entry.partition(':')
+        if not topic or (count and not count.isdigit()):
+            raise ParameterError(f"parameter lockstep_wait_for: {entry!r} is not 'topic' or 'topic:count'")
+        counts[topic] = int(count or 1)
+    return counts
 
 
 def main(args=None) -> int:

@@ -41,9 +41,9 @@ def format_parameter(value) -> str:
         return 'true' if value else 'false'
     if isinstance(value, (list, tuple)):
         return '[' + ', '.join(format_parameter(v) for v in value) + ']'
-    if isinstance(value, float):
-        return repr(value)
-    return str(value)
+    if isinstance(value, str):
+        return "'" + value.replace("'", "''") + "'"  # a YAML string, even if it reads as a number
+    return repr(value) if isinstance(value, float) else str(value)
 
 
 def executable_path(package: str, executable: str) -> Path:

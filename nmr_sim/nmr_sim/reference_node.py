@@ -44,7 +44,8 @@ class ReferenceNode(Node):
       limits.max_curvature [1/m]: feasibility limits checked at start-up
       rate [Hz], start_time [s] (reference rests at its start pose before it),
       loop (restart a closed bounded reference at its end), publish_ahead [s],
-      path_step [s], odom_frame, reference_frame
+      path_step [s], odom_frame, reference_frame,
+      wait_for_subscribers (sim time: subscribers of `reference` before the first sample)
     """
 
     def __init__(self):
@@ -60,6 +61,9 @@ class ReferenceNode(Node):
         loop = declare(self, 'loop', False, 'restart a closed bounded reference at its end', **ro)
         self._ahead_ns = int(declare(self, 'publish_ahead', 0.05, 'publish samples this far ahead of the clock',
                                      's', 0.0, 10.0, **ro) / NS)
+        self._wait_for = declare(self, 'wait_for_subscribers', 1,
+                                 'sim time: reference subscribers needed before the first sample '
+                                 '(controller, recorder), so none is lost', '', 0, 1000, **ro)
         path_step = declare(self, 'path_step', 0.05, 'time step of reference_path poses', 's', 1e-3, 10.0, **ro)
         self._frame = declare(self, 'odom_frame', 'odom', 'frame of the reference pose', **ro)
         self._child = declare(self, 'reference_frame', 'reference', 'body frame of the reference twist', **ro)
@@ -111,6 +115,9 @@ class ReferenceNode(Node):
         self._next_k = int(last_k) + 1
 
     def _on_clock(self, msg: Clock) -> None:
+        # the plant re-sends /clock while it waits, so a closed gate opens on a later tick
+        if self._next_k == 0 and self._pub.get_subscription_count() < self._wait_for:
+            return
         self._publish_until(conv.stamp_to_ns(msg.clock))
 
     def _on_timer(self) -> None:

@@ -40,17 +40,21 @@ class Scenario:
 def closed_loop_nodes(s: Scenario) -> List[NodeSpec]:
     """The node processes of a scenario, in start order (the plant last)."""
     sim_time = {'use_sim_time': s.lockstep}
+    # in lockstep each publisher waits for its subscribers, so the recorder misses nothing
+    listeners = 2 if s.bag else 1
     nodes = []
     if s.bag:
         nodes.append(NodeSpec('nmr_msgs_util', 'record', 'recorder', sim_time,
                               arguments=('-o', s.bag, *RECORDED_TOPICS), namespace=s.namespace))
     nodes.append(NodeSpec('nmr_sim', 'reference_trajectory', 'reference_trajectory',
-                          {**sim_time, 'trajectory': s.trajectory, 'rate': s.rate, **s.reference_parameters},
+                          {**sim_time, 'trajectory': s.trajectory, 'rate': s.rate,
+                           'wait_for_subscribers': listeners, **s.reference_parameters},
                           namespace=s.namespace))
     nodes.append(NodeSpec('nmr_controllers', s.controller, 'controller',
                           {**sim_time, 'lockstep': s.lockstep, 'rate': min(s.rate, 100.0),
-                           **s.controller_parameters}, namespace=s.namespace))
-    wait_for = ['odom', 'ground_truth'] if s.bag else ['odom']
+                           'wait_for_subscribers': listeners, **s.controller_parameters},
+                          namespace=s.namespace))
+    wait_for = ['odom:2', 'ground_truth', 'wheel_states', 'pose_measurement'] if s.bag else ['odom']
     nodes.append(NodeSpec('nmr_sim', 'diff_drive_sim', 'diff_drive_sim',
                           {'preset': s.preset, 'rate': s.rate, 'duration': float(s.duration), 'seed': s.seed,
                            'time_mode': 'lockstep' if s.lockstep else 'real_time',

@@ -1,0 +1,85 @@
+"""The closed loop over the pure cores, one step at a time (no rclpy).
+
+Exactly what the lockstep node chain computes, without DDS: at t_k = k dt
+the law sees the plant's measurement and the reference of t_k, and the
+plant integrates its command over [t_k, t_k + dt]. Used by tests, the paper
+scenarios and benchmarks; the vectorised many-robot version is separate.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from nmr_msgs_util.geometry import robot_frame_error
+from nmr_msgs_util.types import ReferenceSample, RobotState
+from nmr_sim.plant import DiffDrivePlant
+from nmr_sim.reference import Reference
+
+
+@dataclass(frozen=True)
+class CoreRun:
+    """Arrays over the steps k = 0..n (commands: k = 0..n-1); SI units.
+
+    ``along_track``, ``lateral``, ``heading``: ground truth against the
+    reference in the robot frame (p - p_ref).
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    yaw: np.ndarray
+    v: np.ndarray
+    omega: np.ndarray
+    reference: ReferenceSample
+    command_v: np.ndarray
+    command_omega: np.ndarray
+    along_track: np.ndarray
+    lateral: np.ndarray
+    heading: np.ndarray
+
+    @property
+    def position_error(self) -> np.ndarray:
+        return np.hypot(self.along_track, self.lateral)
+
+    def after(self, t0: float) -> np.ndarray:
+        """Mask of the steps at or after t0 (s)."""
+        return self.t >= t0
+
+
+def _measurement(plant: DiffDrivePlant, source: str) -> RobotState:
+    s = plant.state
+    if source == 'odom':
+        return RobotState(s.odom_x, s.odom_y, s.odom_yaw, s.odom_v, s.odom_omega)
+    if source == 'pose':
+        return RobotState(*plant.measure_pose())
+    return RobotState(s.x, s.y, s.yaw, s.v, s.omega)
+
+
+def run_closed_loop(law, plant: DiffDrivePlant, reference: Reference, duration: float,
+                    dt: float = 0.01, measurement: str | None = None) -> CoreRun:
+    """Run ``law`` against ``plant`` on ``reference`` for ``duration`` s.
+
+    ``measurement``: 'odom' (wheel odometry), 'truth' or 'pose' (noisy pose
+    only); default: 'pose' for laws with ``measurement == 'pose'``, else 'odom'.
+    """
+    source = measurement or ('pose' if getattr(law, 'measurement', 'odom') == 'pose' else 'odom')
+    if source not in ('odom', 'truth', 'pose'):
+        raise ValueError(f"measurement={source!r} is not one of 'odom', 'truth', 'pose'")
+    n = int(round(duration / dt))
+    t = np.arange(n + 1) * dt
+    ref = reference.sample(t)
+    truth = np.empty((n + 1, 5))
+    commands = np.empty((n, 2))
+    law.reset()
+    for k in range(n + 1):
+        s = plant.state
+        truth[k] = (s.x, s.y, s.yaw, s.v, s.omega)
+        if k == n:
+            break
+        out = law.compute(float(t[k]), _measurement(plant, source), ref.at(k))
+        commands[k] = (out.command.v, out.command.omega)
+        plant.step(out.command, dt)
+    error = robot_frame_error(RobotState(truth[:, 0], truth[:, 1], truth[:, 2]), ref)
+    return CoreRun(t, truth[:, 0], truth[:, 1], truth[:, 2], truth[:, 3], truth[:, 4], ref,
+                   commands[:, 0], commands[:, 1], error.along_track, error.lateral, error.heading)
