@@ -11,9 +11,11 @@ from __future__ import annotations
 import argparse
 import importlib
 import re
+import signal
 import sys
 from typing import List, Optional
 
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
@@ -51,7 +53,8 @@ class Recorder(Node):
         self._writer = BagWriter(output, compress=compress)
         self._recorded = {}
         self._discover()
-        self.create_timer(0.1, self._discover)
+        # wall clock: under use_sim_time, time stands still until the plant sees us
+        self.create_timer(0.1, self._discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _wanted(self, topic: str) -> bool:
         if topic in self._topics:
@@ -83,7 +86,12 @@ class Recorder(Node):
         self._writer.write(topic, self.get_clock().now().nanoseconds, data)
 
     def close(self) -> None:
-        self._writer.close()
+        # a second SIGINT/SIGTERM must not interrupt writing the summary and metadata
+        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+        try:
+            self._writer.close()
+        finally:
+            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
         total = sum(self._writer.counts.values())
         self.get_logger().info(f'bag closed: {total} messages in {self._writer.path}')
 

@@ -117,25 +117,26 @@ class ProcessGroup:
         proc = self.processes[name]
         if proc.poll() is None:
             _signal_group(proc, sig)
-            try:
-                proc.wait(timeout)
-            except subprocess.TimeoutExpired:
-                _signal_group(proc, signal.SIGKILL)
-                proc.wait()
-        else:
-            _signal_group(proc, signal.SIGKILL)  # orphans left in its group
-        return proc.returncode
+        return self._reap(proc, timeout)
 
     def stop_all(self, timeout: float = 10.0) -> Dict[str, int]:
-        """Stop every process (SIGINT to all at once, then SIGKILL stragglers)."""
+        """SIGINT to every process at once, then SIGKILL what is left after ``timeout``."""
         for proc in self.processes.values():
             if proc.poll() is None:
                 _signal_group(proc, signal.SIGINT)
         deadline = time.monotonic() + timeout
-        codes = {}
-        for name in list(self.processes):
-            codes[name] = self.stop(name, max(0.1, deadline - time.monotonic()))
-        return codes
+        return {name: self._reap(proc, max(0.1, deadline - time.monotonic()))
+                for name, proc in self.processes.items()}
+
+    @staticmethod
+    def _reap(proc: subprocess.Popen, timeout: float) -> int:
+        try:
+            proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            pass
+        _signal_group(proc, signal.SIGKILL)  # the stragglers, and any orphans left in its group
+        proc.wait()
+        return proc.returncode
 
 
 def _signal_group(proc: subprocess.Popen, sig: int) -> None:
