@@ -7,7 +7,6 @@ from geometry_msgs.msg import AccelStamped, PoseWithCovarianceStamped, Twist, Tw
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
 
 from nmr_controllers.interface import law_class
 from nmr_controllers.limits import CommandLimiter, CommandLimits
@@ -24,9 +23,10 @@ class ControllerNode(Node):
     """Outer-loop pose controller: one node for every law of nmr_controllers.
 
     Subscribes (relative names):
-      odom (nav_msgs/Odometry)        measured state; in lockstep also the tick
+      odom (nav_msgs/Odometry)        measured state (state-feedback laws)
       pose_measurement (geometry_msgs/PoseWithCovarianceStamped)
-                                      pose only, used by output-feedback laws
+                                      pose only (output-feedback laws, e.g. HGO)
+      In lockstep each stamp of the law's input is one tick to answer.
       reference (nav_msgs/Odometry), reference_accel (geometry_msgs/AccelStamped)
     Publishes:
       cmd_vel (geometry_msgs/TwistStamped; Twist if stamped_cmd_vel:=false),
@@ -78,9 +78,9 @@ class ControllerNode(Node):
         self._cmd_pub = self.create_publisher(TwistStamped if self._stamped else Twist, 'cmd_vel', 10)
         self._error_pub = self.create_publisher(Vector3Stamped, 'tracking_error', 10)
         if self._pose_only:
-            self.create_subscription(PoseWithCovarianceStamped, 'pose_measurement', self._on_pose,
-                                     qos_profile_sensor_data)
-        self.create_subscription(Odometry, 'odom', self._on_odom, 10)
+            self.create_subscription(PoseWithCovarianceStamped, 'pose_measurement', self._on_pose, 10)
+        else:
+            self.create_subscription(Odometry, 'odom', self._on_odom, 10)
         self.create_subscription(Odometry, 'reference', self._on_reference, 50)
         self.create_subscription(AccelStamped, 'reference_accel', self._on_accel, 50)
         if self._lockstep:
@@ -106,18 +106,17 @@ class ControllerNode(Node):
         self._state, self._state_stamp = state, stamp
         return True
 
-    def _on_odom(self, msg: Odometry) -> None:
-        stamp = conv.stamp_to_ns(msg.header.stamp)
-        if self._pose_only:
-            self._tick_stamp = stamp
-        elif not self._accept_state(stamp, conv.odometry_to_state(msg)):
-            return
-        if self._lockstep:
+    def _on_state(self, stamp: int, state: RobotState) -> None:
+        """The law's own input; in lockstep its stamp is the tick to answer."""
+        if self._accept_state(stamp, state) and self._lockstep:
             self._tick_stamp = stamp
             self._try_lockstep()
 
+    def _on_odom(self, msg: Odometry) -> None:
+        self._on_state(conv.stamp_to_ns(msg.header.stamp), conv.odometry_to_state(msg))
+
     def _on_pose(self, msg: PoseWithCovarianceStamped) -> None:
-        self._accept_state(conv.stamp_to_ns(msg.header.stamp), conv.pose_measurement_to_state(msg))
+        self._on_state(conv.stamp_to_ns(msg.header.stamp), conv.pose_measurement_to_state(msg))
 
     def _on_reference(self, msg: Odometry) -> None:
         stamp = conv.stamp_to_ns(msg.header.stamp)

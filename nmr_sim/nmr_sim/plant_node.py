@@ -9,7 +9,6 @@ from typing import Optional
 from geometry_msgs.msg import PoseWithCovarianceStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
@@ -113,8 +112,8 @@ class PlantNode(Node):
         self._odom_pub = self.create_publisher(Odometry, 'odom', 10)
         self._truth_pub = self.create_publisher(Odometry, 'ground_truth', 10)
         self._wheels_pub = self.create_publisher(JointState, 'wheel_states', 10)
-        self._pose_pub = self.create_publisher(PoseWithCovarianceStamped, 'pose_measurement',
-                                               qos_profile_sensor_data)
+        # reliable (lockstep must not lose a tick); best-effort subscribers match it too
+        self._pose_pub = self.create_publisher(PoseWithCovarianceStamped, 'pose_measurement', 10)
         self.create_subscription(TwistStamped if self._stamped else Twist, 'cmd_vel', self._on_cmd, 10)
         if self._mode == 'lockstep':
             self._clock_pub = self.create_publisher(Clock, '/clock', 10)

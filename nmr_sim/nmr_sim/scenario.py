@@ -7,6 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional
 
+from nmr_controllers.interface import law_class
 from nmr_sim.process_runner import NodeSpec
 
 # What the recorder keeps of a run: enough for metrics, plots and replay.
@@ -54,7 +55,12 @@ def closed_loop_nodes(s: Scenario) -> List[NodeSpec]:
                           {**sim_time, 'lockstep': s.lockstep, 'rate': min(s.rate, 100.0),
                            'wait_for_subscribers': listeners, **s.controller_parameters},
                           namespace=s.namespace))
-    wait_for = ['odom:2', 'ground_truth', 'wheel_states', 'pose_measurement'] if s.bag else ['odom']
+    # the plant's first lockstep step waits until the controller's input topic and the
+    # recorder are matched (the recorder listens to every plant topic)
+    law_input = 'pose_measurement' if law_class(s.controller).measurement == 'pose' else 'odom'
+    wait_for = [f'{law_input}:{listeners}']
+    if s.bag:
+        wait_for += [t for t in ('odom', 'ground_truth', 'wheel_states', 'pose_measurement') if t != law_input]
     nodes.append(NodeSpec('nmr_sim', 'diff_drive_sim', 'diff_drive_sim',
                           {'preset': s.preset, 'rate': s.rate, 'duration': float(s.duration), 'seed': s.seed,
                            'time_mode': 'lockstep' if s.lockstep else 'real_time',
