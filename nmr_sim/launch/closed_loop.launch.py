@@ -8,7 +8,9 @@ the demo and the integration tests run through nmr_sim.process_runner, so the
 launch file and the demo start identical processes with identical parameters.
 """
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler
+from launch.event_handlers import OnProcessExit
+from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
@@ -33,10 +35,16 @@ def _nodes(context):
                         lockstep=arg['lockstep'].lower() in ('true', '1', 'yes'), rate=float(arg['rate']),
                         duration=float(arg['duration']), seed=int(arg['seed']), namespace=arg['namespace'],
                         bag=arg['bag'] or None)
-    return [Node(package=spec.package, executable=spec.executable, name=spec.name,
-                 namespace=spec.namespace or None, parameters=[dict(spec.parameters)],
-                 arguments=list(spec.arguments), remappings=list(spec.remappings), output='screen')
-            for spec in closed_loop_nodes(scenario)]
+    nodes = [Node(package=spec.package, executable=spec.executable, name=spec.name,
+                  namespace=spec.namespace or None, parameters=[dict(spec.parameters)],
+                  arguments=list(spec.arguments), remappings=list(spec.remappings), output='screen')
+             for spec in closed_loop_nodes(scenario)]
+    if scenario.duration <= 0:
+        return nodes
+    # a finite run ends everything when the plant is done (the recorder then closes the bag)
+    plant = nodes[-1]
+    return nodes + [RegisterEventHandler(OnProcessExit(target_action=plant, on_exit=[EmitEvent(event=Shutdown(
+        reason='plant finished its duration'))]))]
 
 
 def generate_launch_description():
