@@ -42,7 +42,8 @@ class ControllerNode(Node):
       max_linear [m/s], max_angular [rad/s], max_linear_accel [m/s^2],
       max_angular_accel [rad/s^2]: command saturation
       stamped_cmd_vel [bool] (read-only), base_frame (read-only),
-      wait_for_subscribers (lockstep: cmd_vel subscribers before the first command)
+      wait_for_subscribers (lockstep: cmd_vel subscribers before the first command),
+      measurement ('odom' | 'pose': which input the law gets; default: the law's own)
     """
 
     def __init__(self, law_name: str):
@@ -65,7 +66,10 @@ class ControllerNode(Node):
                                  'lockstep: cmd_vel subscribers (plant, recorder) needed before the first command',
                                  '', 0, 1000, read_only=True)
 
-        self._pose_only = cls.measurement == 'pose'
+        # a state-feedback law may also be fed the noisy pose alone (to compare with output feedback)
+        self._pose_only = declare(self, 'measurement', cls.measurement,
+                                  "input: 'odom' (pose and velocity) or 'pose' (pose_measurement only)",
+                                  options=('odom', 'pose'), read_only=True) == 'pose'
         self._state: Optional[RobotState] = None
         self._state_stamp: Optional[int] = None
         self._tick_stamp: Optional[int] = None

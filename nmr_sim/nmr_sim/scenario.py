@@ -57,7 +57,8 @@ def closed_loop_nodes(s: Scenario) -> List[NodeSpec]:
                           namespace=s.namespace))
     # the plant's first lockstep step waits until the controller's input topic and the
     # recorder are matched (the recorder listens to every plant topic)
-    law_input = 'pose_measurement' if law_class(s.controller).measurement == 'pose' else 'odom'
+    measurement = s.controller_parameters.get('measurement', law_class(s.controller).measurement)
+    law_input = 'pose_measurement' if measurement == 'pose' else 'odom'
     wait_for = [f'{law_input}:{listeners}']
     if s.bag:
         wait_for += [t for t in ('odom', 'ground_truth', 'wheel_states', 'pose_measurement') if t != law_input]
