@@ -12,13 +12,16 @@ SOURCES := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' -not -p
 # Jazzy workspace after `source install/setup.bash`.
 RUN := source $(VENV)/bin/activate && source install/setup.bash &&
 
-.PHONY: demo test bench soak clean
+.PHONY: demo test bench reproduce soak clean
 
 demo: install/.built
 	$(RUN) python -m nmr_sim.demo $(ARGS)
 
 test: install/.built
 	$(RUN) python -m pytest $(PYTEST_ARGS)
+
+reproduce: install/.built
+	$(RUN) python -m nmr_sim.reproduce $(ARGS)
 
 bench: install/.built
 	$(RUN) python bench/run_all.py
