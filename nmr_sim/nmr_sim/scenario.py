@@ -33,6 +33,8 @@ class Scenario:
     initial_pose: tuple = (0.0, 0.0, 0.0)
     namespace: str = ''
     bag: Optional[str] = None
+    recorded_topics: tuple = RECORDED_TOPICS
+    compress: bool = False
     plant_parameters: Dict[str, object] = field(default_factory=dict)
     reference_parameters: Dict[str, object] = field(default_factory=dict)
     controller_parameters: Dict[str, object] = field(default_factory=dict)
@@ -42,26 +44,30 @@ def closed_loop_nodes(s: Scenario) -> List[NodeSpec]:
     """The node processes of a scenario, in start order (the plant last)."""
     sim_time = {'use_sim_time': s.lockstep}
     # in lockstep each publisher waits for its subscribers, so the recorder misses nothing
-    listeners = 2 if s.bag else 1
+    def listeners(topic: str) -> int:
+        return 1 + bool(s.bag and topic in s.recorded_topics)
+
     nodes = []
     if s.bag:
         nodes.append(NodeSpec('nmr_msgs_util', 'record', 'recorder', sim_time,
-                              arguments=('-o', s.bag, *RECORDED_TOPICS), namespace=s.namespace))
+                              arguments=('-o', s.bag, *(('--compress',) if s.compress else ()),
+                                         *s.recorded_topics), namespace=s.namespace))
     nodes.append(NodeSpec('nmr_sim', 'reference_trajectory', 'reference_trajectory',
                           {**sim_time, 'trajectory': s.trajectory, 'rate': s.rate,
-                           'wait_for_subscribers': listeners, **s.reference_parameters},
+                           'wait_for_subscribers': listeners('reference'), **s.reference_parameters},
                           namespace=s.namespace))
     nodes.append(NodeSpec('nmr_controllers', s.controller, 'controller',
                           {**sim_time, 'lockstep': s.lockstep, 'rate': min(s.rate, 100.0),
-                           'wait_for_subscribers': listeners, **s.controller_parameters},
+                           'wait_for_subscribers': listeners('cmd_vel'), **s.controller_parameters},
                           namespace=s.namespace))
     # the plant's first lockstep step waits until the controller's input topic and the
     # recorder are matched (the recorder listens to every plant topic)
     measurement = s.controller_parameters.get('measurement', law_class(s.controller).measurement)
     law_input = 'pose_measurement' if measurement == 'pose' else 'odom'
-    wait_for = [f'{law_input}:{listeners}']
+    wait_for = [f'{law_input}:{listeners(law_input)}']
     if s.bag:
-        wait_for += [t for t in ('odom', 'ground_truth', 'wheel_states', 'pose_measurement') if t != law_input]
+        wait_for += [t for t in ('odom', 'ground_truth', 'wheel_states', 'pose_measurement')
+                     if t != law_input and t in s.recorded_topics]
     nodes.append(NodeSpec('nmr_sim', 'diff_drive_sim', 'diff_drive_sim',
                           {'preset': s.preset, 'rate': s.rate, 'duration': float(s.duration), 'seed': s.seed,
                            'time_mode': 'lockstep' if s.lockstep else 'real_time',
