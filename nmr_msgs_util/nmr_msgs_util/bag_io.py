@@ -1,6 +1,6 @@
 """rosbag2-compatible MCAP bags: write raw CDR, read back deserialised (no rclpy).
 
-A bag is a directory with ``metadata.yaml`` and ``<name>_0.mcap`` (schema
+A bag is a directory with ``metadata.yaml`` and one or more ``.mcap`` files (schema
 encoding ``ros2msg``, message encoding ``cdr``), as ``ros2 bag record -s mcap``
 writes it; rosbags, mcap_ros2, Foxglove and ``ros2 bag`` read it. Message
 types come from the rosbags Jazzy typestore, so no ROS install is needed to
@@ -24,6 +24,9 @@ TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 class BagError(NmrError, RuntimeError):
     """A bag that cannot be opened, read or written (one-line message)."""
+
+    def __init__(self, message: str):
+        super().__init__(' '.join(str(message).split()))  # e.g. YAML errors span lines
 
 
 class BagWriter:

@@ -73,6 +73,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument('--domain', type=int, default=None, help='ROS_DOMAIN_ID (default: 100 + pid %% 100)')
     parser.add_argument('--settle', type=float, default=5.0, help='seconds excluded from steady-state metrics')
     opts = parser.parse_args(argv)
+    if not 0 <= opts.settle < opts.duration:
+        parser.error(f'--settle {opts.settle} must be >= 0 and shorter than --duration {opts.duration}')
     bag = Path(opts.bag)
     domain = opts.domain if opts.domain is not None else 100 + os.getpid() % 100
     scenario = Scenario(controller=opts.controller, trajectory=opts.trajectory, preset=opts.preset,

@@ -26,8 +26,10 @@ def _errors(ax_column, run: RunSeries, case: Case, label: str) -> None:
 
 
 def draw(figure: Figure, cases: Dict[str, Case], runs: Dict[str, RunSeries], out_dir: Path) -> Path:
+    """The figure's PNG; its first case is drawn last, i.e. on top."""
     plt = _pyplot()
     kind = figure.kind
+    figure = Figure(figure.key, figure.paper, figure.caption, kind, list(reversed(figure.cases)))
     if kind == 'errors':
         fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
         for key in figure.cases:
