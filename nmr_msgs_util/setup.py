@@ -20,6 +20,8 @@ setup(
         'console_scripts': [
             'record = nmr_msgs_util.record:main',
             'report = nmr_msgs_util.report:main',
+            'play = nmr_msgs_util.play:main',
+            'recover = nmr_msgs_util.recover:main',
         ],
     },
 )
