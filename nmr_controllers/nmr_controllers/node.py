@@ -1,6 +1,8 @@
 """The one controller node every law runs in (thin: messages and parameters only)."""
 from __future__ import annotations
 
+import dataclasses
+import math
 from typing import Optional
 
 from geometry_msgs.msg import AccelStamped, PoseWithCovarianceStamped, Twist, TwistStamped, Vector3Stamped
@@ -54,6 +56,7 @@ class ControllerNode(Node):
         self._limits = DataclassParameters(self, CommandLimits, on_change=self._set_limits)
         self._limiter = CommandLimiter(self._limits.value)
         rate = declare(self, 'rate', 50.0, 'control rate in real time', 'Hz', 0.1, 2000.0, read_only=True)
+        self._period = 1.0 / rate  # the limiter's dt when the time since the last command is unknown
         self._lockstep = declare(self, 'lockstep', False,
                                  'compute once per odom stamp (lockstep sim time) instead of on a timer',
                                  read_only=True)
@@ -79,8 +82,10 @@ class ControllerNode(Node):
         self._references = ReferenceBuffer()
         self._accels = {}
 
-        self._cmd_pub = self.create_publisher(TwistStamped if self._stamped else Twist, 'cmd_vel', 10)
-        self._error_pub = self.create_publisher(Vector3Stamped, 'tracking_error', 10)
+        # lockstep: a history deep enough for a recorder that lags behind (see plant_node)
+        depth = 1000 if self._lockstep else 10
+        self._cmd_pub = self.create_publisher(TwistStamped if self._stamped else Twist, 'cmd_vel', depth)
+        self._error_pub = self.create_publisher(Vector3Stamped, 'tracking_error', depth)
         if self._pose_only:
             self.create_subscription(PoseWithCovarianceStamped, 'pose_measurement', self._on_pose, 10)
         else:
@@ -112,6 +117,12 @@ class ControllerNode(Node):
 
     def _on_state(self, stamp: int, state: RobotState) -> None:
         """The law's own input; in lockstep its stamp is the tick to answer."""
+        # a NaN/Inf state would reach the law and come out of the limiter as a saturated
+        # command: refuse it, so the last good state goes stale and the robot is stopped
+        if not _finite(state):
+            self.get_logger().warn(f'dropping non-finite state stamped {stamp * NS:.3f} s: {state}',
+                                   throttle_duration_sec=1.0)
+            return
         if self._accept_state(stamp, state) and self._lockstep:
             self._tick_stamp = stamp
             self._try_lockstep()
@@ -124,7 +135,14 @@ class ControllerNode(Node):
 
     def _on_reference(self, msg: Odometry) -> None:
         stamp = conv.stamp_to_ns(msg.header.stamp)
-        self._references.add(stamp, conv.odometry_to_reference(msg, self._accels.pop(stamp, None)))
+        sample = conv.odometry_to_reference(msg, self._accels.pop(stamp, None))
+        # refuse a non-finite sample (it would saturate the command, see _on_state): the
+        # buffer extrapolates the last good one until it is older than input_timeout
+        if not _finite(sample):
+            self.get_logger().warn(f'dropping non-finite reference stamped {stamp * NS:.3f} s: {sample}',
+                                   throttle_duration_sec=1.0)
+            return
+        self._references.add(stamp, sample)
         if self._lockstep:
             self._try_lockstep()
 
@@ -165,7 +183,16 @@ class ControllerNode(Node):
             return
         reference, _ = found
         output = self.law.compute(stamp * NS, self._state, reference)
-        dt = 0.0 if self._last_stamp is None else (stamp - self._last_stamp) * NS
+        if not _finite(output.command):
+            # the limiter clips NaN to full saturation: never send it
+            self._stop('non-finite law output')
+            return
+        # dt = 0 made the limiter skip its rate limit: after a stop (limiter at zero, stamp
+        # unknown) the first command jumped to full saturation, and a timer tick that found
+        # no newer state did the same. Use one control period then.
+        dt = None if self._last_stamp is None else (stamp - self._last_stamp) * NS
+        if dt is None or dt <= 0.0:
+            dt = self._period
         command = self._limiter.limit(output.command, dt)
         self._last_stamp = stamp
         self._stopped = False
@@ -182,3 +209,8 @@ class ControllerNode(Node):
         self._last_stamp = None
         stamp = self.get_clock().now().nanoseconds
         self._cmd_pub.publish(conv.make_cmd_vel(ZERO, stamp, self._base_frame, self._stamped))
+
+
+def _finite(values) -> bool:
+    """Every field of a (dataclass) sample of floats is finite."""
+    return all(math.isfinite(getattr(values, f.name)) for f in dataclasses.fields(values))

@@ -12,7 +12,7 @@ import math
 from typing import Any, Callable, Iterable, Optional
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import ParameterException
+from rclpy.exceptions import InvalidParameterTypeException, ParameterException
 from rclpy.node import Node
 
 from nmr_msgs_util.errors import NmrError
@@ -48,9 +48,20 @@ def declare(node: Node, name: str, default: Any, description: str, unit: str = '
     try:
         value = node.declare_parameter(name, default, desc).value
     except ParameterException as exc:
-        raise ParameterError(f'parameter {name!r}: {exc}') from None
+        # rclpy's text names the value and the bound it broke (Min/Max), or only the type it
+        # expected: then add the kind and the allowed range/options, so every refusal tells both
+        allowed = ''
+        if isinstance(exc, InvalidParameterTypeException):
+            allowed = f'; expects {_KINDS.get(type(default), type(default).__name__)}'
+            if desc.additional_constraints:
+                allowed += f' in {desc.additional_constraints}'
+        raise ParameterError(f'parameter {name!r}: {exc}{allowed}') from None
     check(name, value, unit, low, high, options)
     return value
+
+
+_KINDS = {bool: 'a bool', int: 'an integer', float: 'a float (e.g. 1.0, not 1)', str: 'a string',
+          list: 'a list', tuple: 'a list'}
 
 
 def check(name: str, value: Any, unit: str = '', low=None, high=None, options=()) -> None:

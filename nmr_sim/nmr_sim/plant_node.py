@@ -8,6 +8,7 @@ from typing import Optional
 
 from geometry_msgs.msg import PoseWithCovarianceStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -22,6 +23,8 @@ from nmr_sim.plant import DiffDrivePlant, PlantParams, PRESETS, params_from_pres
 NS = 1e-9
 ZERO = VelocityCommand(0.0, 0.0)
 RETRANSMIT_S = 0.1
+FLUSH_TIMEOUT_S = 1.0  # longest wait for subscribers to acknowledge the final samples
+LOCKSTEP_DEPTH = 1000  # history of the state publishers in lockstep (see __init__)
 # odometry covariance: small on the measured axes, large on the unobservable ones (REP-105 style)
 ODOM_POSE_COV = [1e-4, 0, 0, 0, 0, 0, 0, 1e-4, 0, 0, 0, 0, 0, 0, 1e6, 0, 0, 0,
                  0, 0, 0, 1e6, 0, 0, 0, 0, 0, 0, 1e6, 0, 0, 0, 0, 0, 0, 1e-3]
@@ -109,11 +112,16 @@ class PlantNode(Node):
         self._steps = 0
         self.rejected = 0
 
-        self._odom_pub = self.create_publisher(Odometry, 'odom', 10)
-        self._truth_pub = self.create_publisher(Odometry, 'ground_truth', 10)
-        self._wheels_pub = self.create_publisher(JointState, 'wheel_states', 10)
+        # Lockstep runs as fast as plant and controller answer, and nothing waits for a slower
+        # recorder: a reliable KEEP_LAST writer drops its oldest unacknowledged sample when its
+        # history is full, so a depth of 10 lost ground_truth stamps in the bag under load.
+        # Keep LOCKSTEP_DEPTH steps of backlog instead (a few MiB).
+        depth = LOCKSTEP_DEPTH if self._mode == 'lockstep' else 10
+        self._odom_pub = self.create_publisher(Odometry, 'odom', depth)
+        self._truth_pub = self.create_publisher(Odometry, 'ground_truth', depth)
+        self._wheels_pub = self.create_publisher(JointState, 'wheel_states', depth)
         # reliable (lockstep must not lose a tick); best-effort subscribers match it too
-        self._pose_pub = self.create_publisher(PoseWithCovarianceStamped, 'pose_measurement', 10)
+        self._pose_pub = self.create_publisher(PoseWithCovarianceStamped, 'pose_measurement', depth)
         self.create_subscription(TwistStamped if self._stamped else Twist, 'cmd_vel', self._on_cmd, 10)
         if self._mode == 'lockstep':
             self._clock_pub = self.create_publisher(Clock, '/clock', 10)
@@ -170,6 +178,13 @@ class PlantNode(Node):
             self._pose_pub.publish(conv.make_pose_measurement(
                 stamp_ns, self._odom_frame, x, y, yaw, self._position_std, self._yaw_std))
 
+    def _flush(self) -> None:
+        """Before exiting: let subscribers (the recorder) acknowledge the last samples, which
+        were otherwise lost now and then when the node was destroyed right after publishing."""
+        deadline = time.monotonic() + FLUSH_TIMEOUT_S  # one bound for all (a dead reader never acks)
+        for pub in (self._odom_pub, self._truth_pub, self._wheels_pub, self._pose_pub):
+            pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
+
     # -- real time ----------------------------------------------------------------
     def _on_tick(self) -> None:
         now = self.get_clock().now().nanoseconds
@@ -186,6 +201,7 @@ class PlantNode(Node):
         self._publish_pose_measurement(now)
         self._publish_state(now)
         if self._duration and (now - self._start_ns) * NS >= self._duration:
+            self._flush()
             raise Completed(f'simulated {self._duration} s')
 
     # -- lockstep ----------------------------------------------------------------
@@ -202,6 +218,7 @@ class PlantNode(Node):
         if self._duration and self._sim_ns * NS >= self._duration - 1e-12:
             self._clock_pub.publish(Clock(clock=conv.ns_to_stamp(self._sim_ns)))
             self._publish_state(self._sim_ns)
+            self._flush()
             raise Completed(f'simulated {self._sim_ns * NS:.3f} s in {self._steps} lockstep steps')
         self._publish_step()
 

@@ -76,8 +76,10 @@ class ReferenceNode(Node):
         self._sim_time = self.get_parameter('use_sim_time').value
         self._origin_ns: Optional[int] = 0 if self._sim_time else None
         self._next_k = 0
-        self._pub = self.create_publisher(Odometry, 'reference', 50)
-        self._accel_pub = self.create_publisher(AccelStamped, 'reference_accel', 50)
+        # sim time (lockstep): a history deep enough for a recorder that lags behind (see plant_node)
+        depth = 1000 if self._sim_time else 50
+        self._pub = self.create_publisher(Odometry, 'reference', depth)
+        self._accel_pub = self.create_publisher(AccelStamped, 'reference_accel', depth)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._path_pub = self.create_publisher(Path, 'reference_path', latched)
         self._publish_path(path_step)
