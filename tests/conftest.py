@@ -2,41 +2,20 @@
 closed-loop runner that starts real node processes over DDS and reads the bag."""
 from __future__ import annotations
 
-import fcntl
-import os
-from pathlib import Path
-
 import pytest
 
 from nmr_msgs_util.series import load_run
 from nmr_sim.demo import run_scenario
+from nmr_sim.process_runner import allocate_domain
 from nmr_sim.scenario import Scenario
-
-DOMAIN_RANGE = range(20, 230)
-LOCK_DIR = Path('/tmp/nmr_test_domains')
 
 
 @pytest.fixture
 def domain_id():
-    """A ROS_DOMAIN_ID no other test process holds (a lock file per id), so
-    tests may run in parallel without cross-talk."""
-    LOCK_DIR.mkdir(exist_ok=True)
-    start = (os.getpid() * 7) % len(DOMAIN_RANGE)
-    for i in range(len(DOMAIN_RANGE)):
-        domain = DOMAIN_RANGE[(start + i) % len(DOMAIN_RANGE)]
-        handle = open(LOCK_DIR / f'{domain}.lock', 'w')
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            handle.close()
-            continue
-        try:
-            yield domain
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
-            handle.close()
-        return
-    pytest.fail('no free ROS domain id')
+    """A ROS_DOMAIN_ID no other test, demo or benchmark holds, so tests may run in
+    parallel without cross-talk."""
+    with allocate_domain() as domain:
+        yield domain
 
 
 @pytest.fixture

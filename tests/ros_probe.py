@@ -9,18 +9,15 @@ a deadline passes.
 
 Also here, because pytest fixtures cannot be requested twice: ``nodes`` (a
 ProcessGroup fixture on the test's domain), ``extra_domain`` (a second
-lock-file-allocated domain id, same lock files as conftest's ``domain_id``)
+domain id from ``process_runner.allocate_domain``, like ``domain_id``)
 and small helpers to start and wait for node processes.
 """
 from __future__ import annotations
 
-import contextlib
-import fcntl
 import math
 import os
 import time
-from pathlib import Path
-from typing import Callable, Dict, Iterator, List, Optional, Tuple
+from typing import Callable, Dict, List, Optional, Tuple
 
 import pytest
 import rclpy
@@ -29,7 +26,7 @@ from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 
-from nmr_sim.process_runner import ProcessGroup
+from nmr_sim.process_runner import ProcessGroup, allocate_domain
 
 DEFAULT_TIMEOUT = 20.0  # s: discovery takes up to 2.7 s unloaded; the machine is shared
 NS = 1e-9
@@ -247,35 +244,8 @@ def nodes(domain_id, tmp_path):
         yield group
 
 
-LOCK_DIR = Path('/tmp/nmr_test_domains')  # shared with conftest.domain_id
-DOMAIN_RANGE = range(20, 230)
-
-
-@contextlib.contextmanager
-def allocated_domain(exclude=()) -> Iterator[int]:
-    """Another free ROS_DOMAIN_ID, held by a lock file like conftest.domain_id."""
-    LOCK_DIR.mkdir(exist_ok=True)
-    start = (os.getpid() * 13 + 101) % len(DOMAIN_RANGE)
-    for i in range(len(DOMAIN_RANGE)):
-        domain = DOMAIN_RANGE[(start + i) % len(DOMAIN_RANGE)]
-        if domain in exclude:
-            continue
-        handle = open(LOCK_DIR / f'{domain}.lock', 'w')
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            handle.close()
-            continue
-        try:
-            yield domain
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
-            handle.close()
-        return
-    pytest.fail('no free ROS domain id')
-
-
 @pytest.fixture
 def extra_domain(domain_id):
-    with allocated_domain(exclude=(domain_id,)) as other:
+    """A second free domain (the test's own is locked, so it cannot come back)."""
+    with allocate_domain() as other:
         yield other

@@ -39,6 +39,8 @@ class CommandLimiter:
         self._last = command
 
     def limit(self, command: VelocityCommand, dt: float) -> VelocityCommand:
+        if not (math.isfinite(command.v) and math.isfinite(command.omega)):
+            raise ValueError(f'non-finite command {command}: clipping it would mean full saturation')
         lim = self.limits
         v = _clip(command.v, lim.max_linear)
         omega = _clip(command.omega, lim.max_angular)

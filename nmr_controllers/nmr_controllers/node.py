@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Optional
+from typing import Dict, Optional
 
 from geometry_msgs.msg import AccelStamped, PoseWithCovarianceStamped, Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
@@ -18,6 +18,7 @@ from nmr_msgs_util.ros_params import DataclassParameters, declare
 from nmr_msgs_util.types import RobotState, VelocityCommand
 
 NS = 1e-9
+PAIRING_WINDOW = 64  # stamps a reference waits for its reference_accel (and vice versa)
 ZERO = VelocityCommand(0.0, 0.0)
 
 
@@ -45,7 +46,8 @@ class ControllerNode(Node):
       max_angular_accel [rad/s^2]: command saturation
       stamped_cmd_vel [bool] (read-only), base_frame (read-only),
       wait_for_subscribers (lockstep: cmd_vel subscribers before the first command),
-      measurement ('odom' | 'pose': which input the law gets; default: the law's own)
+      measurement ('odom' | 'pose': which input the law gets; default: the law's own),
+      use_reference_accel (pair reference with reference_accel of the same stamp)
     """
 
     def __init__(self, law_name: str):
@@ -65,6 +67,9 @@ class ControllerNode(Node):
         self._stamped = declare(self, 'stamped_cmd_vel', True, 'publish TwistStamped (else Twist)',
                                 read_only=True)
         self._base_frame = declare(self, 'base_frame', 'base_link', 'robot body frame id', read_only=True)
+        self._use_accel = declare(self, 'use_reference_accel', True,
+                                  'pair each reference with its reference_accel (dv_ref/dt, domega_ref/dt); '
+                                  'false: take them as zero', read_only=True)
         self._wait_for = declare(self, 'wait_for_subscribers', 1,
                                  'lockstep: cmd_vel subscribers (plant, recorder) needed before the first command',
                                  '', 0, 1000, read_only=True)
@@ -80,7 +85,8 @@ class ControllerNode(Node):
         self._last_stamp: Optional[int] = None  # stamp of the last published command
         self._stopped = True
         self._references = ReferenceBuffer()
-        self._accels = {}
+        self._accels: Dict[int, AccelStamped] = {}  # accels whose reference has not arrived
+        self._pending: Dict[int, Odometry] = {}  # references waiting for their accel
 
         # lockstep: a history deep enough for a recorder that lags behind (see plant_node)
         depth = 1000 if self._lockstep else 10
@@ -135,7 +141,36 @@ class ControllerNode(Node):
 
     def _on_reference(self, msg: Odometry) -> None:
         stamp = conv.stamp_to_ns(msg.header.stamp)
-        sample = conv.odometry_to_reference(msg, self._accels.pop(stamp, None))
+        accel = self._accels.pop(stamp, None)
+        if accel is None and self._use_accel:
+            # reference and reference_accel of one stamp arrive in either order: pair them.
+            # Lockstep waits for the pair (deterministic); real time uses the reference at
+            # once and adds its accel when that arrives.
+            self._pending[stamp] = msg
+            if len(self._pending) > PAIRING_WINDOW:
+                self.get_logger().warn('reference without reference_accel: using zero dv/dt, domega/dt '
+                                       '(set use_reference_accel:=false if none is published)',
+                                       throttle_duration_sec=5.0)
+                oldest = min(self._pending)
+                if self._lockstep:
+                    self._add_reference(oldest, self._pending[oldest], None)
+                del self._pending[oldest]
+            if self._lockstep:
+                return
+        self._add_reference(stamp, msg, accel)
+
+    def _on_accel(self, msg: AccelStamped) -> None:
+        stamp = conv.stamp_to_ns(msg.header.stamp)
+        reference = self._pending.pop(stamp, None)
+        if reference is not None:
+            self._add_reference(stamp, reference, msg)
+            return
+        self._accels[stamp] = msg
+        if len(self._accels) > PAIRING_WINDOW:
+            self._accels.pop(min(self._accels))
+
+    def _add_reference(self, stamp: int, msg: Odometry, accel: Optional[AccelStamped]) -> None:
+        sample = conv.odometry_to_reference(msg, accel)
         # refuse a non-finite sample (it would saturate the command, see _on_state): the
         # buffer extrapolates the last good one until it is older than input_timeout
         if not _finite(sample):
@@ -145,12 +180,6 @@ class ControllerNode(Node):
         self._references.add(stamp, sample)
         if self._lockstep:
             self._try_lockstep()
-
-    def _on_accel(self, msg: AccelStamped) -> None:
-        stamp = conv.stamp_to_ns(msg.header.stamp)
-        self._accels[stamp] = msg
-        if len(self._accels) > 64:
-            self._accels.pop(next(iter(self._accels)))
 
     # -- control ------------------------------------------------------------
     def _try_lockstep(self) -> None:

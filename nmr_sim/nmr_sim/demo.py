@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import shutil
 import sys
 import time
@@ -20,7 +19,7 @@ from nmr_msgs_util.errors import NmrError
 from nmr_msgs_util.metrics import tracking_metrics
 from nmr_msgs_util.plots import plot_run
 from nmr_msgs_util.series import load_run
-from nmr_sim.process_runner import ProcessGroup
+from nmr_sim.process_runner import ProcessGroup, allocate_domain
 from nmr_sim.scenario import Scenario, closed_loop_nodes
 
 PLANT = 'diff_drive_sim'
@@ -70,23 +69,23 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument('--rate', type=float, default=100.0, help='plant and reference rate [Hz]')
     parser.add_argument('--lockstep', action='store_true', help='lockstep sim time instead of real time')
     parser.add_argument('--bag', default='bags/demo', help='bag directory to (re)create')
-    parser.add_argument('--domain', type=int, default=None, help='ROS_DOMAIN_ID (default: 100 + pid %% 100)')
+    parser.add_argument('--domain', type=int, default=None, help='preferred ROS_DOMAIN_ID (default: any free one)')
     parser.add_argument('--settle', type=float, default=5.0, help='seconds excluded from steady-state metrics')
     opts = parser.parse_args(argv)
     if not 0 <= opts.settle < opts.duration:
         parser.error(f'--settle {opts.settle} must be >= 0 and shorter than --duration {opts.duration}')
     bag = Path(opts.bag)
-    domain = opts.domain if opts.domain is not None else 100 + os.getpid() % 100
     scenario = Scenario(controller=opts.controller, trajectory=opts.trajectory, preset=opts.preset,
                         lockstep=opts.lockstep, rate=opts.rate, duration=opts.duration, bag=str(bag))
     try:
         fresh_bag_dir(bag)
         log_dir = bag.parent / f'{bag.name}_logs'
-        print(f'demo: {opts.controller} on {opts.trajectory}, plant {opts.preset}, '
-              f'{"lockstep" if opts.lockstep else "real time"}, {opts.duration} s, ROS_DOMAIN_ID={domain}')
-        started = time.monotonic()
-        run_scenario(scenario, domain, log_dir, timeout=opts.duration * 3 + 60)
-        wall = time.monotonic() - started
+        with allocate_domain(opts.domain) as domain:
+            print(f'demo: {opts.controller} on {opts.trajectory}, plant {opts.preset}, '
+                  f'{"lockstep" if opts.lockstep else "real time"}, {opts.duration} s, ROS_DOMAIN_ID={domain}')
+            started = time.monotonic()
+            run_scenario(scenario, domain, log_dir, timeout=opts.duration * 3 + 60)
+            wall = time.monotonic() - started
         run = load_run(bag)
         metrics = tracking_metrics(run, settle_time=opts.settle)
         plots = plot_run(run, bag / 'plots', title=f'{opts.controller} / {opts.trajectory} / {opts.preset}')

@@ -9,13 +9,16 @@ the group's ``ROS_DOMAIN_ID`` with localhost-only discovery.
 """
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import os
 import signal
 import subprocess
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, List, Mapping, Optional, Sequence
+from typing import Dict, Iterator, List, Mapping, Optional, Sequence
 
 from ament_index_python.packages import PackageNotFoundError, get_package_prefix
 
@@ -44,6 +47,36 @@ def format_parameter(value) -> str:
     if isinstance(value, str):
         return "'" + value.replace("'", "''") + "'"  # a YAML string, even if it reads as a number
     return repr(value) if isinstance(value, float) else str(value)
+
+
+DOMAIN_RANGE = range(20, 230)
+DOMAIN_LOCKS = Path(tempfile.gettempdir()) / 'nmr_domains'
+
+
+@contextlib.contextmanager
+def allocate_domain(preferred: Optional[int] = None) -> Iterator[int]:
+    """A ROS_DOMAIN_ID no other nmr process holds (an flock per id, released on exit).
+
+    Demos, tests and benchmarks running at the same time thus never share a
+    domain. ``preferred`` is taken if free, else the search starts there.
+    """
+    DOMAIN_LOCKS.mkdir(exist_ok=True)
+    ids = list(DOMAIN_RANGE)
+    start = ids.index(preferred) if preferred in DOMAIN_RANGE else (os.getpid() * 7) % len(ids)
+    for domain in ids[start:] + ids[:start]:
+        handle = open(DOMAIN_LOCKS / f'{domain}.lock', 'w')
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.close()
+            continue
+        try:
+            yield domain
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+            handle.close()
+        return
+    raise NmrError(f'every ROS_DOMAIN_ID in {DOMAIN_RANGE.start}..{DOMAIN_RANGE.stop - 1} is in use')
 
 
 def executable_path(package: str, executable: str) -> Path:

@@ -13,7 +13,6 @@ import argparse
 import dataclasses
 import json
 import math
-import os
 import sys
 import time
 from dataclasses import dataclass
@@ -25,6 +24,7 @@ import numpy as np
 from nmr_msgs_util.errors import NmrError
 from nmr_msgs_util.series import RunSeries, load_run, tracking_errors
 from nmr_sim.demo import fresh_bag_dir, run_scenario
+from nmr_sim.process_runner import allocate_domain
 from nmr_sim.paper_cases import FIGURES, Case, cases
 from nmr_sim.paper_figures import draw
 
@@ -203,18 +203,18 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog='reproduce', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--out', default='bags/reproduce', help='directory for the bags, figures and tables')
-    parser.add_argument('--domain', type=int, default=None, help='ROS_DOMAIN_ID (default: 100 + pid %% 100)')
+    parser.add_argument('--domain', type=int, default=None, help='preferred ROS_DOMAIN_ID (default: any free one)')
     parser.add_argument('--only', default='', help='run only cases whose key contains this text (no claims table)')
     opts = parser.parse_args(argv)
     out = Path(opts.out)
-    domain = opts.domain if opts.domain is not None else 100 + os.getpid() % 100
     all_cases = cases()
     selected = {k: c for k, c in all_cases.items() if opts.only in k}
     if not selected:
         print(f'reproduce: error: no case matches {opts.only!r}; cases: {", ".join(all_cases)}', file=sys.stderr)
         return 2
     try:
-        runs = run_cases(selected, out, domain)
+        with allocate_domain(opts.domain) as domain:
+            runs = run_cases(selected, out, domain)
     except NmrError as exc:
         print(f'reproduce: error: {exc}', file=sys.stderr)
         return 1
