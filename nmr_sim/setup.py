@@ -24,6 +24,8 @@ setup(
             'diff_drive_sim = nmr_sim.plant_node:main',
             'reference_trajectory = nmr_sim.reference_node:main',
             'demo = nmr_sim.demo:main',
+            'sweep = nmr_sim.sweep:main',
+            'reproduce = nmr_sim.reproduce:main',
         ],
     },
 )

@@ -43,6 +43,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from nmr_controllers.interface import register
 from nmr_msgs_util.gains import gain, validate
 from nmr_msgs_util.geometry import robot_frame_error
@@ -62,8 +64,45 @@ class GeometricGains:
         validate(self)
 
 
-def _sign(value: float) -> float:
-    return math.copysign(1.0, value) if value != 0.0 else 0.0
+def _sign_scalar(value: float) -> float:
+    return 1.0 if value > 0.0 else (-1.0 if value < 0.0 else 0.0)
+
+
+def _elementary(*values):
+    """(cos, sin, sign) for the inputs: ``math`` for plain floats (fast), numpy otherwise.
+
+    Both give sign(0) = 0. Keeps one law body for a single robot and a batch.
+    """
+    if all(isinstance(v, (float, int)) for v in values):
+        return math.cos, math.sin, _sign_scalar
+    return np.cos, np.sin, np.sign
+
+
+def geometric_law(along_track, lateral, heading, omega, v_ref, omega_ref, integral,
+                  k_x, k_z, alpha, k_i):
+    """Eq. (12a,b) on floats or equally shaped (broadcastable) numpy arrays.
+
+    Inputs: the p - p_ref robot-frame error (m, m, rad), the measured yaw rate
+    omega (rad/s), v_ref (m/s), omega_ref (rad/s), the along-track integral
+    int dx^v dt (m s) and the gains. Returns ``(v_d, omega_d, dz^v)``: floats
+    for scalar input, arrays otherwise. The one implementation of the law,
+    used by ``GeometricTracker.compute`` and the batch simulator.
+    """
+    cos, sin, sign = _elementary(heading, v_ref)
+    direction = sign(v_ref)
+    heading_measure = heading + alpha * lateral * direction
+    dv = (-k_x * along_track
+          - (1.0 - cos(heading)) * v_ref
+          - omega * lateral
+          - k_i * integral)
+    domega = (-k_z * heading_measure
+              - alpha * sin(heading) * abs(v_ref)
+              + alpha * omega * along_track * direction)
+    v_d = v_ref + dv
+    omega_d = omega_ref + domega
+    if np.ndim(v_d) == 0 and np.ndim(omega_d) == 0:
+        return float(v_d), float(omega_d), float(heading_measure)
+    return v_d, omega_d, heading_measure
 
 
 @register('geometric_tracker')
@@ -84,19 +123,12 @@ class GeometricTracker:
     def compute(self, t: float, state: RobotState, reference: ReferenceSample) -> ControllerOutput:
         g = self.gains
         error = robot_frame_error(state, reference)
-        direction = _sign(reference.v)
-        heading_measure = error.heading + g.alpha * error.lateral * direction
         if self._last_t is not None and t > self._last_t:
             self._integral += error.along_track * (t - self._last_t)
         self._last_t = t
-        omega = state.omega
-        dv = (-g.k_x * error.along_track
-              - (1.0 - math.cos(error.heading)) * reference.v
-              - omega * error.lateral
-              - g.k_i * self._integral)
-        domega = (-g.k_z * heading_measure
-                  - g.alpha * math.sin(error.heading) * abs(reference.v)
-                  + g.alpha * omega * error.along_track * direction)
-        command = VelocityCommand(reference.v + dv, reference.omega + domega)
+        v_d, omega_d, heading_measure = geometric_law(
+            error.along_track, error.lateral, error.heading, state.omega, reference.v, reference.omega,
+            self._integral, g.k_x, g.k_z, g.alpha, g.k_i)
+        command = VelocityCommand(v_d, omega_d)
         return ControllerOutput(command, error, {
             'heading_measure': heading_measure, 'along_track_integral': self._integral})

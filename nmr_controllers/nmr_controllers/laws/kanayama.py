@@ -58,6 +58,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from nmr_controllers.interface import register
 from nmr_msgs_util.gains import gain, validate
 from nmr_msgs_util.geometry import robot_frame_error
@@ -81,6 +83,23 @@ def lyapunov(error, k_y: float) -> float:
     return 0.5 * (error.along_track ** 2 + error.lateral ** 2) + (1.0 - math.cos(error.heading)) / k_y
 
 
+def kanayama_law(along_track, lateral, heading, v_ref, omega_ref, k_x, k_y, k_theta):
+    """Kanayama's law on floats or broadcastable numpy arrays.
+
+    Inputs: the shared p - p_ref robot-frame error (m, m, rad), v_ref (m/s),
+    omega_ref (rad/s) and the gains; returns ``(v, omega)`` (floats for scalar
+    input). The one implementation, used by ``KanayamaTracker.compute`` and
+    the batch simulator.
+    """
+    e_x, e_y, e_theta = -along_track, -lateral, -heading
+    cos, sin = (math.cos, math.sin) if isinstance(e_theta, (float, int)) else (np.cos, np.sin)
+    v = v_ref * cos(e_theta) + k_x * e_x
+    omega = omega_ref + v_ref * (k_y * e_y + k_theta * sin(e_theta))
+    if np.ndim(v) == 0 and np.ndim(omega) == 0:
+        return float(v), float(omega)
+    return v, omega
+
+
 @register('kanayama_tracker')
 class KanayamaTracker:
     """Kanayama et al. 1990 tracker (seed 001 App. C eq. 21); see the module docstring."""
@@ -98,8 +117,7 @@ class KanayamaTracker:
     def compute(self, t: float, state: RobotState, reference: ReferenceSample) -> ControllerOutput:
         g = self.gains
         error = robot_frame_error(state, reference)
-        e_x, e_y, e_theta = -error.along_track, -error.lateral, -error.heading
-        v = reference.v * math.cos(e_theta) + g.k_x * e_x
-        omega = reference.omega + reference.v * (g.k_y * e_y + g.k_theta * math.sin(e_theta))
+        v, omega = kanayama_law(error.along_track, error.lateral, error.heading, reference.v, reference.omega,
+                                g.k_x, g.k_y, g.k_theta)
         return ControllerOutput(VelocityCommand(v, omega), error, {
             'lyapunov': lyapunov(error, g.k_y) if g.k_y > 0 else float('nan')})

@@ -1,0 +1,349 @@
+"""``make bench``: every benchmark of the suite, printed as one table.
+
+Sections (each figure with a ratio against a baseline measured in the same run):
+
+  controller step    us per ``compute`` of every registered law      (baseline: geometric tracker)
+  plant step         us per ``DiffDrivePlant.step`` (dt = 10 ms), each preset  (baseline: ideal)
+  batch              robot-steps/s of ``nmr_sim.batch`` closed loops  (baseline: the per-step core loop)
+  Monte Carlo        1,000 MART runs with randomised plants, per controller
+  lockstep DDS       plant + reference + geometric tracker + recorder as processes; steps/s from
+                     the recorder's wall-clock log times, first to last step (start-up excluded)
+                     (baseline: the same closed loop on the cores, no DDS)
+  real time          period jitter of ground_truth at 100 Hz, at the recorder (subscriber) and from
+                     the header stamps (publisher); highest rate sustained without missed steps
+  fleet              N namespaced lockstep robots, each on its own clock  (baseline: N = 1)
+
+Timings are wall-clock on a shared machine: other processes make them noisy.
+``--quick`` runs a reduced set (about a minute); the default takes about 3 minutes.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import fcntl
+import json
+import os
+import shutil
+import sys
+import tempfile
+import time
+import timeit
+from pathlib import Path
+
+import numpy as np
+
+from nmr_controllers.interface import law_class, law_names
+from nmr_msgs_util.bag_io import read_messages
+from nmr_msgs_util.errors import NmrError
+from nmr_msgs_util.types import ReferenceSample, RobotState, VelocityCommand
+from nmr_sim.batch import BatchPlant, batch_law, monte_carlo, run_batch
+from nmr_sim.core_loop import run_closed_loop
+from nmr_sim.fleet import cross_talk_problems, run_fleet
+from nmr_sim.plant import PRESETS, DiffDrivePlant, params_from_preset
+from nmr_sim.reference import make_reference
+from nmr_sim.scenario import Scenario
+
+LOCK_DIR = Path('/tmp/nmr_test_domains')   # shared with tests/conftest.py: no two users of one domain
+
+
+class Table:
+    def __init__(self):
+        self.rows = []
+        self.data = {}
+
+    def add(self, section, item, value, unit, ratio=None, baseline='', key=None, **extra):
+        self.rows.append((section, item, value, unit, ratio, baseline))
+        self.data[key or f'{section}/{item}'] = {'value': value, 'unit': unit, 'ratio': ratio,
+                                                 'baseline': baseline, **extra}
+        print(f'  {section:<15} {item:<44} {_fmt(value):>12} {unit}', file=sys.stderr, flush=True)
+
+    def print(self, header):
+        print(header)
+        widths = (15, 46, 12, 16, 9)
+        line = '-' * (sum(widths) + 30)
+        print(line)
+        print(f'{"section":<15} {"item":<46} {"value":>12} {"unit":<16} {"ratio":>9}  baseline')
+        print(line)
+        for section, item, value, unit, ratio, baseline in self.rows:
+            r = '' if ratio is None else f'{ratio:.3g} x'
+            print(f'{section:<15} {item:<46} {_fmt(value):>12} {unit:<16} {r:>9}  {baseline}')
+        print(line)
+
+
+def _fmt(value):
+    if isinstance(value, str):
+        return value
+    if value is None or not np.isfinite(value):
+        return 'n/a'
+    if abs(value) >= 1e6:
+        return f'{value / 1e6:.2f} M'
+    if abs(value) >= 100:
+        return f'{value:,.0f}'
+    return f'{value:.3g}'
+
+
+def best_of(fn, number, repeat=5):
+    """Lowest mean seconds per call over ``repeat`` rounds (the least disturbed one)."""
+    return min(timeit.repeat(fn, number=number, repeat=repeat)) / number
+
+
+# ---------------------------------------------------------------- cores
+def bench_controllers(t: Table, quick: bool):
+    state = RobotState(0.01, -0.02, 0.03, 0.9, 0.95)
+    reference = ReferenceSample(0.0, 0.0, 0.0, 1.0, 1.0, 0.0, 0.0)
+    setpoint = ReferenceSample(0.5, 0.3, 0.2)
+    times = {}
+    for name in law_names():
+        law = law_class(name)()
+        law.reset()
+        ref = setpoint if name == 'smc_stabilizer' else reference
+        clock = [0.0]
+
+        def step(law=law, ref=ref):
+            clock[0] += 0.01
+            law.compute(clock[0], state, ref)
+        times[name] = best_of(step, 500 if quick else 2000)
+    base = times['geometric_tracker']
+    for name, value in times.items():
+        t.add('controller', f'{name} compute', value * 1e6, 'us/step', value / base, 'geometric_tracker')
+
+
+def bench_plants(t: Table, quick: bool):
+    times = {}
+    for preset in PRESETS:
+        plant = DiffDrivePlant(params_from_preset(preset))
+        commands = [VelocityCommand(0.5 + 0.1 * np.sin(k), 0.3 * np.cos(k)) for k in range(64)]
+        i = [0]
+
+        def step(plant=plant):
+            i[0] += 1
+            plant.step(commands[i[0] & 63], 0.01)
+        times[preset] = best_of(step, 100 if quick else 300)
+    for preset, value in times.items():
+        substeps = '' if preset in ('ideal', 'paper_deadband') else ' (10 substeps)'
+        t.add('plant', f'{preset} step, dt 10 ms{substeps}', value * 1e6, 'us/step', value / times['ideal'], 'ideal')
+
+
+def bench_batch(t: Table, quick: bool):
+    reference = make_reference('mart')
+    duration = 5.0 if quick else 10.0
+    results = {}
+    for preset in ('paper_deadband', 'mart_like'):
+        params = params_from_preset(preset, max_substep=0.01)
+        started = time.perf_counter()
+        run_closed_loop(law_class('geometric_tracker')(), DiffDrivePlant(params), reference, duration)
+        per_step = (time.perf_counter() - started) / round(duration / 0.01)
+        base = 1.0 / per_step
+        t.add('batch', f'per-step core loop, {preset}, 1 robot', base, 'robot-steps/s', 1.0, 'itself')
+        for n in ((1000,) if quick else (1000, 10000)):
+            plant = BatchPlant(params, n, np.random.default_rng(0).uniform(-0.05, 0.05, (n, 3)))
+            law = batch_law('geometric_tracker', n)
+            d = duration if n <= 1000 else duration / 2
+            started = time.perf_counter()
+            run_batch(law, plant, reference, d)
+            rate = n * round(d / 0.01) / (time.perf_counter() - started)
+            results[(preset, n)] = rate
+            t.add('batch', f'batch loop, {preset}, N = {n}', rate, 'robot-steps/s', rate / base,
+                  'per-step core loop')
+    return results
+
+
+def bench_monte_carlo(t: Table, quick: bool):
+    runs = 1000
+    mc = monte_carlo(runs=runs, duration=None if not quick else 10.0)
+    for name, d in mc['controllers'].items():
+        q = d['max_error_m']
+        t.add('monte carlo', f'{name}: {runs} MART runs x {mc["duration_s"]:g} s, wall', d['wall_s'], 's', None, '',
+              key=f'monte_carlo/{name}', detail=d)
+        t.add('monte carlo', f'  max error p50 / p95 / p99',
+              f'{q["p50"] * 1000:.1f}/{q["p95"] * 1000:.1f}/{q["p99"] * 1000:.1f}', 'mm')
+        s = d['share_below_1cm']
+        t.add('monte carlo', f'  time below 1 cm p5 / p50 / p95',
+              f'{100 * s["p5"]:.0f}/{100 * s["p50"]:.0f}/{100 * s["p95"]:.0f}', '%')
+    return mc
+
+
+# ---------------------------------------------------------------- DDS
+class Domain:
+    """A ROS_DOMAIN_ID held with the tests' lock files."""
+
+    def __enter__(self):
+        LOCK_DIR.mkdir(exist_ok=True)
+        for domain in range(230, 19, -1):
+            handle = open(LOCK_DIR / f'{domain}.lock', 'w')
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                handle.close()
+                continue
+            self.handle, self.domain = handle, domain
+            return domain
+        raise RuntimeError('no free ROS domain id')
+
+    def __exit__(self, *exc):
+        fcntl.flock(self.handle, fcntl.LOCK_UN)
+        self.handle.close()
+
+
+def bench_lockstep(t: Table, work: Path, quick: bool, core_rate: float):
+    duration = 20.0 if quick else 40.0
+    base = Scenario(controller='geometric_tracker', trajectory='circle', preset='paper_deadband',
+                    lockstep=True, rate=100.0, duration=duration)
+    with Domain() as domain:
+        result = run_fleet(1, base, domain, work / 'lockstep', timeout=300.0)
+        # a short run too: the CPU difference per step is the steady cost, start-up excluded
+        short = run_fleet(1, dataclasses.replace(base, duration=duration / 4), domain, work / 'lockstep_short',
+                          timeout=300.0)
+    r = result['robots'][0]['rate']
+    steps = round(duration * 100) - round(duration / 4 * 100)
+    long_cpu, short_cpu = result['robots'][0]['cpu_s'], short['robots'][0]['cpu_s']
+    per_step = {name: (long_cpu[name] - short_cpu.get(name, 0.0)) / steps * 1e3 for name in long_cpu}
+    chain = sum(v for name, v in per_step.items() if name != 'recorder')
+    t.add('lockstep DDS', f'1 robot, {r["messages"]} steps, 4 processes', r['steps_per_s'], 'steps/s',
+          r['steps_per_s'] / core_rate, 'core loop, no DDS', detail=r)
+    t.add('lockstep DDS', '  x real time (100 Hz control)', r['steps_per_s'] / 100.0, 'x', None, '')
+    for name, v in per_step.items():
+        t.add('lockstep DDS', f'  CPU per step: {name}', v, 'ms', None, '', detail=per_step)
+    t.add('lockstep DDS', '  implied by CPU: 1 / (plant+ref+controller)', 1e3 / chain if chain > 0 else float('nan'),
+          'steps/s', r['steps_per_s'] / (1e3 / chain) if chain > 0 else None, 'measured / implied')
+    t.add('lockstep DDS', '  recorded steps / simulated steps',
+          result['robots'][0]['ground_truth_steps'] / (round(duration * 100) + 1), '1')
+    return r['steps_per_s']
+
+
+def _real_time_run(rate: float, duration: float, work: Path):
+    base = Scenario(controller='geometric_tracker', trajectory='circle', preset='paper_deadband',
+                    lockstep=False, rate=rate, duration=duration)
+    with Domain() as domain:
+        result = run_fleet(1, base, domain, work, timeout=120.0)
+    bag = Path(result['robots'][0]['bag'])
+    log_ns, stamp_ns = [], []
+    for m in read_messages(bag, ['/robot1/ground_truth']):
+        log_ns.append(m.timestamp_ns)
+        s = m.message.header.stamp
+        stamp_ns.append(s.sec * 1_000_000_000 + s.nanosec)
+    log_ns, stamp_ns = np.sort(np.array(log_ns, float)), np.sort(np.array(stamp_ns, float))
+    period = 1e9 / rate
+    at_sub = np.abs(np.diff(log_ns) - period) * 1e-6       # ms
+    at_pub = np.abs(np.diff(stamp_ns) - period) * 1e-6
+    span = (stamp_ns[-1] - stamp_ns[0]) * 1e-9
+    expected = span * rate + 1
+    missed = int(round(expected - len(stamp_ns)))
+    late = int(np.sum(np.diff(stamp_ns) > 1.5 * period))
+    return {'rate_hz': rate, 'samples': len(stamp_ns), 'missed': max(missed, 0), 'late_periods': late,
+            'sub_p50_ms': float(np.percentile(at_sub, 50)), 'sub_p99_ms': float(np.percentile(at_sub, 99)),
+            'pub_p50_ms': float(np.percentile(at_pub, 50)), 'pub_p99_ms': float(np.percentile(at_pub, 99)),
+            'sub_max_ms': float(at_sub.max())}
+
+
+def bench_real_time(t: Table, work: Path, quick: bool):
+    j = _real_time_run(100.0, 8.0 if quick else 15.0, work / 'rt100')
+    t.add('real time', '100 Hz period jitter p50, at subscriber', j['sub_p50_ms'], 'ms', j['sub_p50_ms'] / 10.0,
+          'period 10 ms', detail=j)
+    t.add('real time', '100 Hz period jitter p99, at subscriber', j['sub_p99_ms'], 'ms', j['sub_p99_ms'] / 10.0,
+          'period 10 ms')
+    t.add('real time', '100 Hz period jitter p99, header stamps', j['pub_p99_ms'], 'ms', j['pub_p99_ms'] / 10.0,
+          'period 10 ms')
+    t.add('real time', '100 Hz missed / late (> 1.5 T) periods', f'{j["missed"]}/{j["late_periods"]}',
+          f'of {j["samples"]}')
+    best = 100.0
+    for rate in ((250.0, 500.0) if quick else (250.0, 500.0, 1000.0)):
+        r = _real_time_run(rate, 5.0, work / f'rt{int(rate)}')
+        ok = r['missed'] <= 0.01 * r['samples'] and r['late_periods'] <= 0.01 * r['samples']
+        t.add('real time', f'{rate:.0f} Hz: missed / late periods', f'{r["missed"]}/{r["late_periods"]}',
+              f'of {r["samples"]}' + ('' if ok else ' FAIL'), detail=r)
+        if not ok:
+            break
+        best = rate
+    t.add('real time', 'highest rate without missed steps (tried)', best, 'Hz', best / 100.0, '100 Hz')
+
+
+def _guarded(t: Table, section: str, run) -> None:
+    """Run one DDS section; a failure becomes a table row instead of ending the benchmark."""
+    try:
+        run()
+    except (NmrError, OSError, ValueError) as exc:
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        t.add(section, 'FAILED: ' + first[:44], float('nan'), '', None, str(exc)[-200:].replace('\n', ' '))
+
+
+def bench_fleet(t: Table, work: Path, sizes, duration: float, base_rate=None):
+    scaling = []
+    for n in sizes:
+        scenario = Scenario(controller='geometric_tracker', trajectory='circle', preset='paper_deadband',
+                            lockstep=True, rate=100.0, duration=duration)
+        with Domain() as domain:
+            started = time.monotonic()
+            # LOCALHOST discovery (no multicast) matched only ~32 participants here: SUBNET above 8 robots
+            result = run_fleet(n, scenario, domain, work / f'fleet{n}', timeout=120.0 + 30.0 * n,
+                               discovery_range='LOCALHOST' if n <= 8 else 'SUBNET')
+        problems = cross_talk_problems(result)
+        agg = result['aggregate_steps_per_s']
+        base_rate = base_rate or agg
+        scaling.append({'robots': n, 'aggregate_steps_per_s': agg,
+                        'per_robot_mean': result['per_robot_steps_per_s_mean'],
+                        'per_robot_min': result['per_robot_steps_per_s_min'],
+                        'wall_s': time.monotonic() - started, 'processes': 4 * n,
+                        'cross_talk': problems})
+        t.add('fleet', f'N = {n:>2} ({4 * n} processes), all robots', agg, 'steps/s', agg / base_rate, 'N = 1')
+        t.add('fleet', f'N = {n:>2}, per robot (mean / min)',
+              f'{result["per_robot_steps_per_s_mean"]:.0f}/{result["per_robot_steps_per_s_min"]:.0f}', 'steps/s')
+        t.add('fleet', f'N = {n:>2}, cross-talk / wall incl. start-up',
+              f'{"none" if not problems else len(problems)} / {time.monotonic() - started:.0f} s', '')
+    return scaling
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--quick', action='store_true', help='reduced set, about a minute')
+    parser.add_argument('--no-dds', action='store_true', help='cores and batch only (no node processes)')
+    parser.add_argument('--fleet', default=None, help='comma-separated fleet sizes (default 1,5,20; quick 1,3)')
+    parser.add_argument('--fleet-duration', type=float, default=None, help='simulated s per fleet robot')
+    parser.add_argument('--json', default=None, help='also write all figures to this JSON file')
+    parser.add_argument('--keep', default=None, help='keep bags and logs in this directory')
+    opts = parser.parse_args(argv)
+    sizes = [int(n) for n in (opts.fleet or ('1,3' if opts.quick else '1,5,20')).split(',')]
+    fleet_duration = opts.fleet_duration or (5.0 if opts.quick else 6.0)
+    cores = os.cpu_count()
+    try:
+        affinity = len(os.sched_getaffinity(0))
+    except AttributeError:
+        affinity = cores
+    load = os.getloadavg()
+    t = Table()
+    started = time.monotonic()
+    work = Path(opts.keep) if opts.keep else Path(tempfile.mkdtemp(prefix='nmr_bench_'))
+    work.mkdir(parents=True, exist_ok=True)
+    extra = {}
+    try:
+        print('running benchmarks ...', file=sys.stderr)
+        bench_controllers(t, opts.quick)
+        bench_plants(t, opts.quick)
+        bench_batch(t, opts.quick)
+        extra['monte_carlo'] = bench_monte_carlo(t, opts.quick)
+        core_rate = t.data['batch/per-step core loop, paper_deadband, 1 robot']['value']
+        if not opts.no_dds:
+            for section, run in (('lockstep DDS', lambda: bench_lockstep(t, work, opts.quick, core_rate)),
+                                 ('real time', lambda: bench_real_time(t, work, opts.quick))):
+                _guarded(t, section, run)
+            extra['fleet'] = []
+            for n in sizes:
+                _guarded(t, 'fleet', lambda n=n: extra['fleet'].extend(
+                    bench_fleet(t, work, [n], fleet_duration, base_rate=extra.get('fleet_base'))))
+                if extra['fleet'] and 'fleet_base' not in extra:
+                    extra['fleet_base'] = extra['fleet'][0]['aggregate_steps_per_s']
+    finally:
+        if not opts.keep:
+            shutil.rmtree(work, ignore_errors=True)
+    header = (f'nmr benchmarks: {cores} CPU cores ({affinity} usable), load average at start '
+              f'{load[0]:.1f}/{load[1]:.1f}/{load[2]:.1f}, total {time.monotonic() - started:.0f} s'
+              f'{" (--quick)" if opts.quick else ""}; wall-clock figures, noisy on a shared machine')
+    t.print(header)
+    if opts.json:
+        Path(opts.json).write_text(json.dumps({'header': header, 'figures': t.data, **extra}, indent=1,
+                                              default=float) + '\n')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,384 @@
+"""N differential-drive plants stepped at once (pure numpy, no per-robot loop).
+
+The vectorised twin of ``nmr_sim.plant.DiffDrivePlant`` for the
+``'first_order'`` inner loop: the same signal path, the same substep rule
+and the same exact solutions (see ``nmr_sim.plant.diff_drive``)::
+
+    (v_d, omega_d) -> deadband -> accel (rate) limit -> wheel setpoints
+      -> max_wheel_speed ('scale' or 'clip') -> first-order wheel loop with
+      Coulomb/viscous friction and stiction (exact exponential per substep)
+      -> + Gauss-Markov wheel speed disturbance
+      -> truth: slip, exact arc;  odometry: r, b calibration errors, exact arc
+
+Every numeric ``PlantParams`` field is a per-robot array of shape (N,), so a
+Monte Carlo run can randomise them. Shared by all robots (they fix the loop
+structure): ``inner_loop`` (must be 'first_order'), ``wheel_limit_mode`` and
+``max_substep``. ``tau = 0`` (ideal loop) and ``tau > 0`` may be mixed.
+
+State arrays (all shape (N,), SI units): ``x, y, yaw`` (truth), ``odom_x,
+odom_y, odom_yaw`` and, as properties, ``v, omega, odom_v, odom_omega``
+(from the measured wheel speeds = loop speed + disturbance).
+
+Randomness: one ``numpy.random.Generator`` for the process noise of all
+robots, seeded like the single plant's (``SeedSequence(seed).spawn(2)[0]``)
+and drawn as ``standard_normal((N, 2))`` per substep while any robot has
+noise. For N = 1 this is the single plant's stream, so a single robot agrees
+with ``DiffDrivePlant`` even with noise. Pose measurement noise
+(``measure_pose``) is not modelled: the batch laws use odometry.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Dict, Sequence, Union
+
+import numpy as np
+
+from nmr_sim.plant import PlantParams
+
+TWO_PI = 2.0 * math.pi
+SHARED = ('inner_loop', 'wheel_limit_mode', 'max_substep')
+NUMERIC = tuple(f.name for f in dataclasses.fields(PlantParams)
+                if f.name not in SHARED and f.type in ('float', float))
+
+
+def stack_params(params: Union[PlantParams, Sequence[PlantParams]], n: int | None = None,
+                 **overrides) -> Dict[str, object]:
+    """Per-robot parameter arrays from one ``PlantParams`` (repeated ``n`` times) or a list.
+
+    ``overrides``: field name -> scalar or (N,) array, replacing that field for
+    every robot (e.g. a Monte Carlo draw). Values are range-checked against
+    the field's limits. Returns a dict of (N,) float arrays plus the shared
+    string/float settings.
+    """
+    items = [params] if isinstance(params, PlantParams) else list(params)
+    if not items or not all(isinstance(p, PlantParams) for p in items):
+        raise TypeError('params must be a PlantParams or a non-empty sequence of them')
+    if n is None:
+        n = len(items)
+    elif len(items) == 1:
+        items = items * n
+    elif len(items) != n:
+        raise ValueError(f'{len(items)} parameter sets for {n} robots')
+    for name in SHARED:
+        values = {getattr(p, name) for p in items}
+        if len(values) != 1:
+            raise ValueError(f'{name} must be the same for every robot of a batch, got {sorted(values)}')
+    if items[0].inner_loop != 'first_order':
+        raise ValueError("the batch plant implements inner_loop='first_order' only "
+                         f"(got {items[0].inner_loop!r}); use DiffDrivePlant for 'pi'")
+    out: Dict[str, object] = {name: getattr(items[0], name) for name in SHARED}
+    fields = {f.name: f for f in dataclasses.fields(PlantParams)}
+    for name in NUMERIC:
+        out[name] = np.array([getattr(p, name) for p in items], dtype=float)
+    for name, value in overrides.items():
+        if name not in NUMERIC:
+            raise ValueError(f'unknown or non-numeric plant parameter {name!r}; numeric: {sorted(NUMERIC)}')
+        array = np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+        low, high = fields[name].metadata['low'], fields[name].metadata['high']
+        if not np.all(np.isfinite(array)) or array.min() < low or array.max() > high:
+            raise ValueError(f'{name} values must lie in [{low}, {high}], got [{array.min()}, {array.max()}]')
+        out[name] = array
+    return out
+
+
+def wrap(angle):
+    """Angle (array) to [-pi, pi), as ``(angle + pi) % 2 pi - pi`` up to rounding, without the slow fmod."""
+    return angle - TWO_PI * np.floor((angle + math.pi) * (1.0 / TWO_PI))
+
+
+def _linear_ode(w0, alpha, a, h):
+    """Vectorised ``diff_drive._linear_ode``: dw/dt = alpha - a w over h (arrays)."""
+    x = a * h
+    decay = np.exp(-x)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        phi1 = np.where(x < 1e-3, h * (1.0 - x / 2.0 + x * x / 6.0 - x ** 3 / 24.0 + x ** 4 / 120.0),
+                        -np.expm1(-x) / a)
+        phi2 = np.where(x < 1e-3, h * h * (0.5 - x / 6.0 + x * x / 24.0 - x ** 3 / 120.0 + x ** 4 / 720.0),
+                        (h - phi1) / a)
+    return w0 * decay + alpha * phi1, w0 * phi1 + alpha * phi2
+
+
+def unicycle_step(x, y, yaw, v, omega, h):
+    """Exact arc (chord form), as ``nmr_msgs_util.geometry.unicycle_step_scalar``, on arrays."""
+    dtheta = omega * h
+    half = 0.5 * dtheta
+    if np.abs(half).max() < 0.05:
+        # Taylor series of sin(x)/x; the first omitted term x^8/9! < 1.1e-16 here
+        q = half * half
+        sinc = 1.0 - q * (1.0 / 6.0 - q * (1.0 / 120.0 - q * (1.0 / 5040.0)))
+    else:
+        with np.errstate(divide='ignore', invalid='ignore'):
+            sinc = np.where(half != 0.0, np.sin(half) / half, 1.0)
+    chord = v * h * sinc
+    mid = yaw + half
+    return x + chord * np.cos(mid), y + chord * np.sin(mid), wrap(yaw + dtheta)
+
+
+def _command(value, n: int) -> np.ndarray:
+    value = np.asarray(value, dtype=float)
+    return value if value.shape == (n,) else np.broadcast_to(value, (n,))
+
+
+def _deadband(value, width, active: bool):
+    """Seed 001 Sec. 7 deadband: value - width sign(value) if |value| > width, else 0."""
+    if not active:
+        return value
+    return np.where(np.abs(value) > width, value - width * np.sign(value), 0.0)
+
+
+def _rate_limited(current, target, max_delta, mask, all_on: bool, any_on: bool):
+    """(end value, mid-substep value) of the rate limit, only where ``mask``."""
+    if not any_on:
+        return target, target
+    end = current + np.minimum(np.maximum(target - current, -max_delta), max_delta)
+    mid = 0.5 * (current + end)
+    if all_on:
+        return end, mid
+    return np.where(mask, end, target), np.where(mask, mid, target)
+
+
+class BatchPlant:
+    """N first-order-loop plants; see the module docstring."""
+
+    def __init__(self, params, n: int | None = None, initial_pose=None, seed: int = 0, **overrides):
+        p = stack_params(params, n, **overrides)
+        self.p = p
+        self.n = n = len(p['wheel_radius'])
+        self.max_substep = float(p['max_substep'])
+        self.scale_mode = p['wheel_limit_mode'] == 'scale'
+        pose = np.zeros((n, 3)) if initial_pose is None else np.array(
+            np.broadcast_to(np.asarray(initial_pose, dtype=float), (n, 3)))
+        if not np.all(np.isfinite(pose)):
+            raise ValueError('initial_pose must be finite (x, y, yaw) per robot')
+        pose[:, 2] = (pose[:, 2] + math.pi) % TWO_PI - math.pi   # as DiffDrivePlant
+        self._initial_pose = pose
+        self._seed = int(seed)
+        tau = p['velocity_time_constant']
+        self._ideal = tau == 0.0
+        self._all_ideal = bool(self._ideal.all())
+        J = p['wheel_inertia']
+        with np.errstate(divide='ignore'):
+            self._stiffness = np.where(self._ideal, 0.0, J / np.where(self._ideal, 1.0, tau))
+        self._a = (self._stiffness + p['viscous_friction']) / J
+        self._any_friction = bool((p['coulomb_friction'] > 0.0).any())
+        self._noisy = p['wheel_speed_noise'] > 0.0
+        self._any_noise = bool(self._noisy.any())
+        self._limit_v = p['accel_limit_v'] > 0.0
+        self._limit_w = p['accel_limit_omega'] > 0.0
+        self._cache: Dict[float, tuple] = {}
+        r, b = p['wheel_radius'], p['track_width']
+        self._r_truth_l = r * (1.0 - p['slip_left'])
+        self._r_truth_r = r * (1.0 - p['slip_right'])
+        self._r_odom = r * (1.0 + p['odom_scale_error'])
+        self._b_odom = b * (1.0 + p['odom_track_error'])
+        # body velocities of (truth, odometry) as linear maps of the wheel speeds, shape (2, N)
+        self._cv_l = np.stack((0.5 * self._r_truth_l, 0.5 * self._r_odom))
+        self._cv_r = np.stack((0.5 * self._r_truth_r, 0.5 * self._r_odom))
+        self._cw_l = np.stack((-self._r_truth_l / b, -self._r_odom / self._b_odom))
+        self._cw_r = np.stack((self._r_truth_r / b, self._r_odom / self._b_odom))
+        self._fast_capable = self._ideal & ~self._noisy
+        self._fast_capable_any = bool(self._fast_capable.any())
+        self._deadband_v = bool((p['deadband_linear'] > 0.0).any())
+        self._deadband_w = bool((p['deadband_angular'] > 0.0).any())
+        self._uniform = {name: (bool(mask.all()), bool(mask.any())) for name, mask in (
+            ('limit_v', self._limit_v), ('limit_w', self._limit_w))}
+        self.reset()
+
+    def reset(self, seed: int | None = None) -> None:
+        if seed is not None:
+            self._seed = int(seed)
+        process, _ = np.random.SeedSequence(self._seed).spawn(2)
+        self._rng = np.random.default_rng(process)
+        n = self.n
+        # poses (truth, odometry) x (x, y, yaw): shape (3, 2, N)
+        self._pose = np.repeat(self._initial_pose.T[:, None, :], 2, axis=1)
+        self._set_v = np.zeros(n)
+        self._set_w = np.zeros(n)
+        self._w = np.zeros((2, n))       # loop wheel speeds (left, right), rad/s
+        self._noise = np.zeros((2, n))   # wheel speed disturbance, rad/s
+
+    # ------------------------------------------------------------ helpers
+    def _constants(self, dt: float):
+        """Per-robot constants of one substep length (cached per dt)."""
+        hit = self._cache.get(dt)
+        if hit is None:
+            n_sub = max(1, math.ceil(dt / self.max_substep - 1e-9))
+            h = dt / n_sub
+            a = self._a
+            x = a * h
+            decay = np.exp(-x)
+            with np.errstate(divide='ignore', invalid='ignore'):
+                phi1 = np.where(x < 1e-3, h * (1.0 - x / 2.0 + x * x / 6.0 - x ** 3 / 24.0 + x ** 4 / 120.0),
+                                -np.expm1(-x) / a)
+                phi2 = np.where(x < 1e-3, h * h * (0.5 - x / 6.0 + x * x / 24.0 - x ** 3 / 120.0 + x ** 4 / 720.0),
+                                (h - phi1) / a)
+            corr = self.p['wheel_noise_correlation_time']
+            n_decay = np.exp(-h / corr)
+            kick = self.p['wheel_speed_noise'] * np.sqrt(-np.expm1(-2.0 * h / corr))
+            hit = (n_sub, h, decay, phi1, phi2, n_decay, kick,
+                   self.p['accel_limit_v'] * h, self.p['accel_limit_omega'] * h)
+            self._cache[dt] = hit
+        return hit
+
+    def _setpoints(self, v, omega):
+        """Wheel setpoints (2, N) with the motor limit."""
+        p = self.p
+        half = 0.5 * omega * p['track_width']
+        sp = np.stack(((v - half) / p['wheel_radius'], (v + half) / p['wheel_radius']))
+        limit = p['max_wheel_speed']
+        if (limit > 0.0).any():
+            on = limit > 0.0
+            if self.scale_mode:
+                peak = np.abs(sp).max(axis=0)
+                with np.errstate(divide='ignore', invalid='ignore'):
+                    scale = np.where(on & (peak > limit), limit / peak, 1.0)
+                sp = np.where(scale != 1.0, sp * scale, sp)
+            else:
+                sp = np.where(on, np.clip(sp, -limit, limit), sp)
+        return sp
+
+    def _wheel_ode(self, w0, w_sp, h, decay, phi1, phi2):
+        """First-order loop with friction and stiction over h, for both wheels (2, N)."""
+        p = self.p
+        J, c = p['wheel_inertia'], p['coulomb_friction']
+        drive = self._stiffness * w_sp
+        if not self._any_friction:
+            alpha = drive / J
+            return w0 * decay + alpha * phi1, w0 * phi1 + alpha * phi2
+        at_rest = w0 == 0.0
+        direction = np.sign(w0)          # +-1 while the wheel turns
+        if at_rest.any():
+            direction = np.where(at_rest, np.sign(drive), direction)
+        alpha = (drive - c * direction) / J
+        w1 = w0 * decay + alpha * phi1
+        integral = w0 * phi1 + alpha * phi2
+        if at_rest.any():
+            stuck = at_rest & (np.abs(drive) <= c)
+            w1 = np.where(stuck, 0.0, w1)
+            integral = np.where(stuck, 0.0, integral)
+        cross = (c > 0.0) & (w1 * direction < 0.0)
+        if cross.any():
+            idx = np.nonzero(cross)
+            a = np.broadcast_to(self._a, w0.shape)[idx]
+            al, wz, dr = alpha[idx], w0[idx], drive[idx]
+            cc, jj = np.broadcast_to(c, w0.shape)[idx], np.broadcast_to(J, w0.shape)[idx]
+            with np.errstate(divide='ignore', invalid='ignore'):
+                w_inf = al / a
+                t0 = np.where(a * h > 1e-12, -np.log(w_inf / (w_inf - wz)) / a, -wz / al)
+            t0 = np.minimum(np.maximum(t0, 0.0), h)
+            _, part = _linear_ode(wz, al, a, t0)
+            # from rest for the remaining h - t0 (cannot cross zero again)
+            moves = np.abs(dr) > cc
+            alpha2 = (dr - cc * np.sign(dr)) / jj
+            w_rest, rest = _linear_ode(0.0, alpha2, a, h - t0)
+            w1[idx] = np.where(moves, w_rest, 0.0)
+            integral[idx] = part + np.where(moves, rest, 0.0)
+        return w1, integral
+
+    def _advance_poses(self, mean, h):
+        """Truth and odometry poses by the exact arc at the mean wheel speeds (2, N) over h."""
+        l, r = mean[0], mean[1]
+        v = self._cv_l * l + self._cv_r * r
+        omega = self._cw_l * l + self._cw_r * r
+        x, y, yaw = self._pose
+        self._pose = np.stack(unicycle_step(x, y, yaw, v, omega, h))
+
+    # pose views (N,)
+    x = property(lambda self: self._pose[0, 0])
+    y = property(lambda self: self._pose[1, 0])
+    yaw = property(lambda self: self._pose[2, 0])
+    odom_x = property(lambda self: self._pose[0, 1])
+    odom_y = property(lambda self: self._pose[1, 1])
+    odom_yaw = property(lambda self: self._pose[2, 1])
+
+    # --------------------------------------------------------------- step
+    def step(self, v_cmd, omega_cmd, dt: float) -> None:
+        """Advance every robot by ``dt`` (s) with its command (arrays (N,) or scalars) held."""
+        p = self.p
+        dt = float(dt)
+        if not math.isfinite(dt) or dt <= 0.0:
+            raise ValueError(f'dt must be finite and > 0, got {dt!r}')
+        v_cmd = _command(v_cmd, self.n)
+        omega_cmd = _command(omega_cmd, self.n)
+        if not np.isfinite(v_cmd.sum() + omega_cmd.sum()):
+            raise ValueError('non-finite velocity command')
+        target_v = _deadband(v_cmd, p['deadband_linear'], self._deadband_v)
+        target_w = _deadband(omega_cmd, p['deadband_angular'], self._deadband_w)
+
+        if self._fast_capable_any:
+            fast = self._fast_capable & (~self._limit_v | (self._set_v == target_v)) \
+                & (~self._limit_w | (self._set_w == target_w))
+            all_fast = bool(fast.all())
+            any_fast = all_fast or bool(fast.any())
+        else:
+            all_fast = any_fast = False
+        if any_fast:
+            start = self._pose
+            w_fast = self._setpoints(target_v, target_w)
+            self._advance_poses(w_fast, dt)
+            fast_pose = self._pose
+            if all_fast:
+                self._set_v, self._set_w, self._w = target_v, target_w, w_fast
+                return
+            self._pose = start
+
+        n_sub, h, decay, phi1, phi2, n_decay, kick, step_v, step_w = self._constants(dt)
+        lv_all, lv_any = self._uniform['limit_v']
+        lw_all, lw_any = self._uniform['limit_w']
+        for _ in range(n_sub):
+            v0, w0 = self._set_v, self._set_w
+            v1, v_mid = _rate_limited(v0, target_v, step_v, self._limit_v, lv_all, lv_any)
+            w1, w_mid = _rate_limited(w0, target_w, step_w, self._limit_w, lw_all, lw_any)
+            self._set_v, self._set_w = v1, w1
+            sp = self._setpoints(v_mid, w_mid)
+            if self._all_ideal:
+                mean = sp
+                self._w = self._setpoints(v1, w1)
+            else:
+                w_end, integral = self._wheel_ode(self._w, sp, h, decay, phi1, phi2)
+                with np.errstate(divide='ignore', invalid='ignore'):
+                    mean = integral / h
+                if self._ideal.any():
+                    mean = np.where(self._ideal, sp, mean)
+                    w_end = np.where(self._ideal, self._setpoints(v1, w1), w_end)
+                self._w = w_end
+            if self._any_noise:
+                n0 = self._noise
+                n1 = n0 * n_decay + kick * self._rng.standard_normal((self.n, 2)).T
+                self._noise = n1
+                mean = mean + 0.5 * (n0 + n1)
+            self._advance_poses(mean, h)
+
+        if any_fast:
+            self._pose = np.where(fast, fast_pose, self._pose)
+            self._set_v = np.where(fast, target_v, self._set_v)
+            self._set_w = np.where(fast, target_w, self._set_w)
+            self._w = np.where(fast, w_fast, self._w)
+
+    # ------------------------------------------------------------ outputs
+    @property
+    def wheel_velocity(self) -> np.ndarray:
+        """Measured wheel speeds (2, N): loop speed + disturbance, rad/s."""
+        return self._w + self._noise
+
+    def _body(self, truth: bool):
+        left, right = self.wheel_velocity
+        i = 0 if truth else 1
+        return (self._cv_l[i] * left + self._cv_r[i] * right, self._cw_l[i] * left + self._cw_r[i] * right)
+
+    @property
+    def v(self):
+        return self._body(True)[0]
+
+    @property
+    def omega(self):
+        return self._body(True)[1]
+
+    @property
+    def odom_v(self):
+        return self._body(False)[0]
+
+    @property
+    def odom_omega(self):
+        return self._body(False)[1]

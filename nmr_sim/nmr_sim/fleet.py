@@ -1,0 +1,255 @@
+"""Many robots over DDS in one ROS domain: /robot1 ... /robotN, each a full closed loop.
+
+Each robot is the ``nmr_sim.scenario`` node set (reference, controller,
+plant, optional recorder) under its own namespace, with its own reference
+(a circle shifted by ``spacing`` metres per robot), initial pose and seed.
+All topics are relative, so the namespace separates them; the one absolute
+name, ``/clock``, is remapped per robot (``-r /clock:=/robotK/clock`` on
+every node of robot K), so in lockstep every plant owns its own sim clock and
+the robots step independently, each as fast as its own chain allows. (rclpy's
+time source honours the remap; checked in tests/test_fleet_dds.py.)
+
+The recorder of each robot writes its own bag ``<bag_dir>/robotK`` with
+*wall-clock* log times (``wall_clock_bag``), so the lockstep step rate can be
+read from the bag: steps / (last - first ground_truth log time), start-up and
+discovery excluded.
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import signal
+import sys
+import time
+from contextlib import ExitStack
+from pathlib import Path
+from typing import Dict, List, Optional, Sequence
+
+import numpy as np
+
+from nmr_msgs_util.bag_io import read_messages
+from nmr_msgs_util.errors import NmrError
+from nmr_msgs_util.metrics import tracking_metrics
+from nmr_msgs_util.series import load_run
+from nmr_sim.process_runner import NodeSpec, ProcessGroup
+from nmr_sim.scenario import Scenario, closed_loop_nodes
+
+PLANT = 'diff_drive_sim'
+
+
+def robot_namespace(k: int) -> str:
+    return f'/robot{k}'
+
+
+def robot_scenario(base: Scenario, k: int, spacing: float = 5.0, bag_dir: Optional[Path] = None) -> Scenario:
+    """Robot k (1-based) of a fleet: namespace /robotk, reference and start shifted by
+    (k - 1) * spacing in x, a small robot-specific initial lateral offset, seed base.seed + k."""
+    dx = (k - 1) * spacing
+    ref_params = dict(base.reference_parameters)
+    ref_params[f'{base.trajectory}.x0'] = float(ref_params.get(f'{base.trajectory}.x0', 0.0)) + dx
+    x0, y0, yaw0 = base.initial_pose
+    return dataclasses.replace(
+        base, namespace=robot_namespace(k), seed=base.seed + k,
+        initial_pose=(x0 + dx, y0 + 0.002 * k, yaw0),
+        reference_parameters=ref_params,
+        bag=str(bag_dir / f'robot{k}') if bag_dir is not None else None)
+
+
+def robot_nodes(s: Scenario, own_clock: bool = True, wall_clock_bag: bool = True) -> List[NodeSpec]:
+    """The scenario's nodes with /clock remapped into the robot's namespace."""
+    specs = []
+    for spec in closed_loop_nodes(s):
+        if own_clock and s.namespace:
+            spec = dataclasses.replace(spec, remappings=tuple(spec.remappings) + (('/clock', f'{s.namespace}/clock'),))
+        if wall_clock_bag and spec.executable == 'record':
+            spec = dataclasses.replace(spec, parameters={**spec.parameters, 'use_sim_time': False})
+        specs.append(spec)
+    return specs
+
+
+def bag_step_rate(bag: Path, topic: str) -> Dict[str, float]:
+    """Messages on ``topic`` and their rate over the wall-clock log times of the bag."""
+    stamps = np.array([m.timestamp_ns for m in read_messages(bag, [topic])], dtype=float)
+    if len(stamps) < 2:
+        raise NmrError(f'{bag}: fewer than 2 messages on {topic}')
+    stamps.sort()
+    span = (stamps[-1] - stamps[0]) * 1e-9
+    return {'messages': int(len(stamps)), 'first_s': stamps[0] * 1e-9, 'last_s': stamps[-1] * 1e-9,
+            'wall_s': span, 'steps_per_s': (len(stamps) - 1) / span if span > 0 else float('nan')}
+
+
+def _metrics(run, settle_time: float) -> Dict[str, float]:
+    try:
+        return tracking_metrics(run, settle_time=settle_time)
+    except ValueError:  # a short real-time run: less overlap of reference and state than settle_time
+        return tracking_metrics(run, settle_time=0.0)
+
+
+def _interrupt_all(groups, timeout: float = 10.0) -> None:
+    """One SIGINT to every live process of every group, then wait (shared deadline) for them
+    to exit, so the groups' own stop_all only has to reap (a second SIGINT would cut a
+    clean shutdown short)."""
+    procs = [p for g in groups for p in g.processes.values() if p.poll() is None]
+    for proc in procs:
+        try:
+            os.killpg(proc.pid, signal.SIGINT)
+        except ProcessLookupError:
+            pass
+    deadline = time.monotonic() + timeout
+    while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
+        time.sleep(0.05)  # waiting for child processes to exit
+
+
+def _cpu_seconds(pid: int) -> Optional[float]:
+    """User + system CPU seconds of a live process (Linux /proc), None if unavailable."""
+    try:
+        fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    except (OSError, IndexError):
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def run_fleet(n: int, base: Scenario, domain_id: int, work_dir: Path, timeout: float = 300.0,
+              spacing: float = 5.0, record: bool = True, own_clock: bool = True,
+              settle_time: float = 5.0, discovery_range: str = 'LOCALHOST') -> Dict[str, object]:
+    """Start n robots, wait until every plant has finished its duration, stop everything and
+    evaluate each robot's bag: step rate, tracking metrics and the cross-talk checks.
+
+    ``discovery_range``: ROS_AUTOMATIC_DISCOVERY_RANGE of every process. With 'LOCALHOST'
+    (the project default: no multicast, 127.0.0.1 as a static peer) only about 32 participants
+    found each other here (robots 9+ of a 20-robot fleet never matched); 'SUBNET' (multicast)
+    has no such limit. Either way the domain id isolates the fleet.
+
+    Raises NmrError when a node dies early or the run exceeds ``timeout`` wall seconds.
+    """
+    if n < 1:
+        raise NmrError('a fleet needs at least one robot')
+    if base.duration <= 0:
+        raise NmrError('a fleet run needs a finite duration')
+    work_dir = Path(work_dir)
+    bag_dir = work_dir / 'bags' if record else None
+    # discovery of 4 n participants on one host takes long on a loaded machine: give the
+    # plants' first lockstep step time (the plant's own default is 60 s)
+    # (and the first answers, while discovery is still going on, more than the default 5 s)
+    if base.lockstep:
+        base = dataclasses.replace(base, plant_parameters={
+            'startup_timeout': max(60.0, 20.0 * n), 'lockstep_timeout': max(5.0, 10.0 * n),
+            **base.plant_parameters})
+    scenarios = [robot_scenario(base, k, spacing, bag_dir) for k in range(1, n + 1)]
+    started = time.monotonic()
+    with ExitStack() as stack:
+        env = {'ROS_AUTOMATIC_DISCOVERY_RANGE': discovery_range}
+        groups = [stack.enter_context(ProcessGroup(domain_id, work_dir / 'logs' / f'robot{k}', env))
+                  for k in range(1, n + 1)]
+        # on any exit: SIGINT to every robot's processes at once (runs before the groups' own
+        # stop_all, which then only reaps), instead of one group after the other
+        stack.callback(_interrupt_all, groups)
+        for group, s in zip(groups, scenarios):
+            for spec in robot_nodes(s, own_clock):
+                group.start(spec)
+        deadline = time.monotonic() + timeout
+        cpu: List[Dict[str, float]] = [{} for _ in groups]
+        while any(g.processes[PLANT].poll() is None for g in groups):
+            for k, g in enumerate(groups):
+                for name, proc in g.processes.items():
+                    seconds = _cpu_seconds(proc.pid)
+                    if seconds is not None:
+                        cpu[k][name] = seconds
+            if time.monotonic() > deadline:
+                raise NmrError(f'fleet of {n} did not finish within {timeout} s; logs in {work_dir / "logs"}')
+            for k, g in enumerate(groups, 1):
+                for name, proc in g.processes.items():
+                    if name != PLANT and proc.poll() is not None:
+                        raise NmrError(f'robot{k}/{name} exited early (code {proc.returncode}):\n'
+                                       + '\n'.join(g.log(name).splitlines()[-15:]))
+            time.sleep(0.05)  # polling child processes, not synchronising on ROS
+        _interrupt_all(groups)
+        codes = [g.stop_all() for g in groups]
+    wall = time.monotonic() - started
+    for k, c in enumerate(codes, 1):
+        if c[PLANT] != 0:
+            raise NmrError(f'robot{k}: the plant failed (code {c[PLANT]}):\n'
+                           + (work_dir / 'logs' / f'robot{k}' / f'{PLANT}.log').read_text()[-2000:])
+    robots = []
+    for k, s in enumerate(scenarios, 1):
+        entry: Dict[str, object] = {'namespace': s.namespace, 'exit_codes': codes[k - 1],
+                                    'cpu_s': cpu[k - 1]}
+        if record:
+            bag = Path(s.bag)
+            ns = s.namespace
+            topics = {m.topic for m in read_messages(bag)}
+            run = load_run(bag, ns)
+            entry.update({
+                'bag': str(bag),
+                'foreign_topics': sorted(t for t in topics if not t.startswith(ns + '/')),
+                'rate': bag_step_rate(bag, f'{ns}/ground_truth'),
+                'metrics': _metrics(run, min(settle_time, base.duration / 2)),
+                'x_range': [float(run.ground_truth.x.min()), float(run.ground_truth.x.max())],
+                'reference_x_range': [float(run.reference.x.min()), float(run.reference.x.max())],
+                'ground_truth_steps': len(run.ground_truth),
+            })
+        robots.append(entry)
+    result: Dict[str, object] = {'robots_n': n, 'lockstep': base.lockstep, 'rate_hz': base.rate,
+                                 'duration_s': base.duration, 'wall_s': wall, 'robots': robots}
+    if record:
+        rates = [r['rate'] for r in robots]
+        first, last = min(r['first_s'] for r in rates), max(r['last_s'] for r in rates)
+        total = sum(r['messages'] - 1 for r in rates)
+        result.update({
+            'per_robot_steps_per_s_mean': float(np.mean([r['steps_per_s'] for r in rates])),
+            'per_robot_steps_per_s_min': float(np.min([r['steps_per_s'] for r in rates])),
+            'aggregate_steps_per_s': total / (last - first) if last > first else float('nan'),
+        })
+    return result
+
+
+def cross_talk_problems(result: Dict[str, object], spacing: float = 5.0, radius_margin: float = 2.5) -> List[str]:
+    """Human-readable problems: foreign topics in a bag, a robot or reference outside its own
+    lane (x within (k - 1) spacing +- radius_margin), or an unconverged robot."""
+    problems = []
+    for k, r in enumerate(result['robots'], 1):
+        centre = (k - 1) * spacing
+        if r['foreign_topics']:
+            problems.append(f'{r["namespace"]}: bag has foreign topics {r["foreign_topics"]}')
+        for what in ('x_range', 'reference_x_range'):
+            lo, hi = r[what]
+            if lo < centre - radius_margin or hi > centre + radius_margin:
+                problems.append(f'{r["namespace"]}: {what} [{lo:.2f}, {hi:.2f}] outside its lane at x = {centre:g}')
+        if r['metrics']['max_position_error_m'] > 0.1:
+            problems.append(f'{r["namespace"]}: max position error {r["metrics"]["max_position_error_m"]:.3f} m')
+    return problems
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    parser = argparse.ArgumentParser(prog='fleet', description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('-n', '--robots', type=int, default=3, help='number of robots')
+    parser.add_argument('--controller', default='geometric_tracker')
+    parser.add_argument('--trajectory', default='circle')
+    parser.add_argument('--preset', default='paper_deadband')
+    parser.add_argument('--duration', type=float, default=10.0, help='simulated seconds per robot')
+    parser.add_argument('--rate', type=float, default=100.0, help='step rate [Hz] (lockstep: sim time)')
+    parser.add_argument('--real-time', action='store_true', help='real time instead of lockstep')
+    parser.add_argument('--domain', type=int, default=None, help='ROS_DOMAIN_ID (default: 100 + pid %% 100)')
+    parser.add_argument('--out', default='bags/fleet', help='work directory (bags, logs, fleet.json)')
+    opts = parser.parse_args(argv)
+    domain = opts.domain if opts.domain is not None else 100 + os.getpid() % 100
+    base = Scenario(controller=opts.controller, trajectory=opts.trajectory, preset=opts.preset,
+                    lockstep=not opts.real_time, rate=opts.rate, duration=opts.duration)
+    try:
+        result = run_fleet(opts.robots, base, domain, Path(opts.out), timeout=opts.duration * 5 + 30 * opts.robots)
+    except NmrError as exc:
+        print(f'fleet: error: {exc}', file=sys.stderr)
+        return 1
+    problems = cross_talk_problems(result)
+    Path(opts.out, 'fleet.json').write_text(json.dumps(result, indent=1, default=str) + '\n')
+    print(f'fleet: {opts.robots} robots, wall {result["wall_s"]:.1f} s, per robot '
+          f'{result["per_robot_steps_per_s_mean"]:.0f} steps/s, all robots {result["aggregate_steps_per_s"]:.0f} steps/s')
+    print('cross-talk: ' + ('none' if not problems else '; '.join(problems)))
+    return 0 if not problems else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,339 @@
+"""``sweep``: grid or random sweeps over gains x perturbations on the batch simulator.
+
+Every point of the sweep is one robot of a batch (``nmr_sim.batch``), so a
+sweep of hundreds of points runs in seconds. Axes (``--vary NAME=SPEC``):
+
+  v_ref                  reference speed, m/s (circle: yaw rate = v_ref / --radius; line: speed)
+  <gain>                 a gain of a selected controller, e.g. k_x, k_z, alpha, k_i (geometric),
+                         k_x, k_y, k_theta (Kanayama); applied to every selected law that has it
+  <plant parameter>      a numeric nmr_sim.plant.PlantParams field, e.g. deadband_linear,
+                         velocity_time_constant, coulomb_friction, wheel_speed_noise
+  initial_along, initial_lateral, initial_heading
+                         initial pose error (m, m, rad) in the reference's start frame
+
+SPEC: 'a,b,c' (values), 'lo:hi:n' (n points, linear; 'lo:hi:n:log' logarithmic) or,
+with --random N, 'lo:hi' (uniform). Without --vary: the seed 001 picture,
+steady-state error against v_ref (0.05 .. 1 m/s) on a constant-radius circle
+with the paper_deadband plant, geometric tracker vs Kanayama.
+
+Writes DIR/results.csv, DIR/results.json and DIR/steady_state_vs_<first axis>.png.
+Steady state = mean over the last --window seconds (default: the last quarter).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import itertools
+import json
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Dict, List, Optional, Sequence
+
+import numpy as np
+
+from nmr_controllers.interface import law_class
+from nmr_msgs_util.types import ReferenceSample
+from nmr_sim.batch import BATCH_LAWS, BatchPlant, batch_law, run_batch
+from nmr_sim.batch.plant import NUMERIC as PLANT_FIELDS
+from nmr_sim.plant import params_from_preset
+from nmr_sim.reference import make_reference
+
+INITIAL = ('initial_along', 'initial_lateral', 'initial_heading')
+METRICS = ('steady_position_error_m', 'steady_along_track_m', 'steady_lateral_m', 'max_error_m',
+           'rms_error_m', 'share_below_1cm')
+
+
+class SweepError(ValueError):
+    """Bad sweep input: reported as one line."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, not usage + message
+        self.exit(2, f'{self.prog}: error: {message} (see --help)\n')
+
+
+def parse_axis(text: str, random: bool):
+    """'name=spec' -> (name, values or (lo, hi) for random sampling)."""
+    name, sep, spec = text.partition('=')
+    name = name.strip()
+    if not sep or not name or not spec:
+        raise SweepError(f"--vary {text!r}: expected NAME=SPEC, e.g. v_ref=0.05:1:20")
+    try:
+        if ':' in spec:
+            parts = spec.split(':')
+            if random and len(parts) == 2:
+                lo, hi = float(parts[0]), float(parts[1])
+                if not lo <= hi:
+                    raise SweepError(f'--vary {text!r}: lo must be <= hi')
+                return name, ('uniform', lo, hi)
+            if len(parts) not in (3, 4) or (len(parts) == 4 and parts[3] != 'log'):
+                raise SweepError(f"--vary {text!r}: a grid range is 'lo:hi:n' or 'lo:hi:n:log'; "
+                                 "'lo:hi' (uniform) needs --random N")
+            lo, hi, n = float(parts[0]), float(parts[1]), int(parts[2])
+            if n < 1:
+                raise SweepError(f'--vary {text!r}: n must be >= 1')
+            if len(parts) == 4:
+                if lo <= 0 or hi <= 0:
+                    raise SweepError(f'--vary {text!r}: a log range needs lo, hi > 0')
+                values = np.geomspace(lo, hi, n)
+            else:
+                values = np.linspace(lo, hi, n)
+        else:
+            values = np.array([float(v) for v in spec.split(',')])
+    except ValueError as exc:
+        if isinstance(exc, SweepError):
+            raise
+        raise SweepError(f'--vary {text!r}: not a number list or range ({exc})') from None
+    if not np.all(np.isfinite(values)):
+        raise SweepError(f'--vary {text!r}: values must be finite')
+    return name, [float(v) for v in values]
+
+
+def axis_kind(name: str, controllers: Sequence[str]) -> str:
+    if name == 'v_ref':
+        return 'reference'
+    if name in INITIAL:
+        return 'initial'
+    if name in PLANT_FIELDS:
+        return 'plant'
+    if any(name in {f.name for f in dataclasses.fields(law_class(c).Gains)} for c in controllers):
+        return 'gain'
+    gains = sorted({f.name for c in controllers for f in dataclasses.fields(law_class(c).Gains)})
+    raise SweepError(f'unknown axis {name!r}: not v_ref, {", ".join(INITIAL)}, a gain of '
+                     f'{", ".join(controllers)} ({", ".join(gains)}) or a numeric plant parameter')
+
+
+def build_points(axes: Dict[str, object], random: int, seed: int) -> Dict[str, np.ndarray]:
+    """Axis name -> (N,) values: the grid (cartesian product) or ``random`` samples."""
+    if random:
+        rng = np.random.default_rng(seed)
+        out = {}
+        for name, spec in axes.items():
+            if isinstance(spec, tuple):
+                out[name] = rng.uniform(spec[1], spec[2], random)
+            else:
+                out[name] = rng.choice(np.asarray(spec), random)
+        return out
+    for name, spec in axes.items():
+        if isinstance(spec, tuple):
+            raise SweepError(f"--vary {name}: 'lo:hi' needs --random N; a grid needs 'lo:hi:n' or a list")
+    grid = list(itertools.product(*axes.values()))
+    return {name: np.array([p[i] for p in grid], dtype=float) for i, name in enumerate(axes)}
+
+
+def reference_arrays(opts, points: Dict[str, np.ndarray], t: np.ndarray, n: int):
+    """One ReferenceSample for all points, (T+1,) or (T+1, N) per field."""
+    base = dict(opts.reference_params)
+    if 'v_ref' not in points:
+        return make_reference(opts.trajectory, base or None).sample(t)
+    if opts.trajectory not in ('circle', 'line'):
+        raise SweepError(f"axis v_ref needs --trajectory circle or line, not {opts.trajectory!r}")
+    columns: Dict[float, ReferenceSample] = {}
+    for v in np.unique(points['v_ref']):
+        params = dict(base, speed=float(v))
+        if opts.trajectory == 'circle':
+            params['yaw_rate'] = float(v) / opts.radius
+        try:
+            columns[float(v)] = make_reference(opts.trajectory, params).sample(t)
+        except ValueError as exc:
+            raise SweepError(f'reference: {exc}') from None
+    fields = ReferenceSample.__dataclass_fields__
+    return ReferenceSample(*(np.column_stack([np.broadcast_to(getattr(columns[float(v)], f), t.shape)
+                                              for v in points['v_ref']]) for f in fields))
+
+
+def progress_bar(label: str, enabled: bool):
+    started = time.monotonic()
+    shown = [-1]
+
+    def show(k: int, n: int) -> None:
+        percent = int(100 * k / max(n, 1))
+        if not enabled or (percent == shown[0] and k != n):
+            return
+        shown[0] = percent
+        width = 30
+        done = int(width * k / max(n, 1))
+        sys.stderr.write(f'\r{label:<20} [{"#" * done}{"." * (width - done)}] {100 * k / max(n, 1):5.1f}% '
+                         f'{time.monotonic() - started:5.1f} s')
+        if k == n:
+            sys.stderr.write('\n')
+        sys.stderr.flush()
+    return show
+
+
+def run_sweep(opts) -> Dict[str, object]:
+    controllers = opts.controllers
+    for c in controllers:
+        if c not in BATCH_LAWS:
+            raise SweepError(f'controller {c!r} has no batch form; choose from {sorted(BATCH_LAWS)}')
+    axes = dict(parse_axis(a, bool(opts.random)) for a in (opts.vary or ['v_ref=0.05:1:20']))
+    kinds = {name: axis_kind(name, controllers) for name in axes}
+    points = build_points(axes, opts.random, opts.seed)
+    n = len(next(iter(points.values())))
+    if n > opts.max_points:
+        raise SweepError(f'{n} points per controller exceed --max-points {opts.max_points}')
+    try:
+        base = params_from_preset(opts.preset, max_substep=opts.max_substep or opts.dt)
+    except ValueError as exc:
+        raise SweepError(str(exc)) from None
+    if base.inner_loop != 'first_order':
+        raise SweepError(f"preset {opts.preset!r} has inner_loop={base.inner_loop!r}; the batch "
+                         "simulator supports 'first_order' only")
+    duration = opts.duration
+    if not duration:
+        v_min = float(np.min(np.abs(points['v_ref']))) if 'v_ref' in points else 1.0
+        duration = 4.0 + max(30.0, 8.0 / max(v_min, 1e-3))  # 8 m of path settle the lateral error
+    window = opts.window or duration / 4.0
+    t = np.arange(int(round(duration / opts.dt)) + 1) * opts.dt
+    reference = reference_arrays(opts, points, t, n)
+    x0, y0, yaw0 = (np.asarray(getattr(reference, f))[0] for f in ('x', 'y', 'yaw'))
+    along = points.get('initial_along', 0.0)
+    lateral = points.get('initial_lateral', 0.0)
+    pose = np.column_stack(np.broadcast_arrays(
+        x0 + np.cos(yaw0) * along - np.sin(yaw0) * lateral,
+        y0 + np.sin(yaw0) * along + np.cos(yaw0) * lateral,
+        yaw0 + points.get('initial_heading', 0.0), np.zeros(n))[:3])
+    plant_overrides = {k: points[k] for k, kind in kinds.items() if kind == 'plant'}
+    rows: List[dict] = []
+    started = time.perf_counter()
+    for c in controllers:
+        fields = {f.name for f in dataclasses.fields(law_class(c).Gains)}
+        gains = {k: v for k, v in opts.gains.get(c, {}).items()}
+        gains.update({k: points[k] for k, kind in kinds.items() if kind == 'gain' and k in fields})
+        try:
+            plant = BatchPlant(base, n, pose, seed=opts.seed, **plant_overrides)
+            law = batch_law(c, n, gains)
+        except ValueError as exc:
+            raise SweepError(str(exc)) from None
+        run = run_batch(law, plant, reference, duration, opts.dt, progress_bar(c, not opts.quiet))
+        summary = run.summary(settle_time=duration - window, window=window)
+        for i in range(n):
+            row = {'controller': c, **{k: float(points[k][i]) for k in axes}}
+            row.update({m: float(summary[m][i]) for m in METRICS})
+            rows.append(row)
+    wall = time.perf_counter() - started
+    return {'config': {'controllers': list(controllers), 'trajectory': opts.trajectory, 'radius_m': opts.radius,
+                       'reference_params': opts.reference_params, 'preset': opts.preset,
+                       'axes': {k: (list(v) if not isinstance(v, tuple) else list(v[1:])) for k, v in axes.items()},
+                       'random': opts.random, 'seed': opts.seed, 'duration_s': duration, 'window_s': window,
+                       'dt_s': opts.dt, 'max_substep_s': opts.max_substep or opts.dt, 'gains': opts.gains},
+            'points_per_controller': n, 'wall_s': wall,
+            'robot_steps_per_s': n * len(controllers) * (len(t) - 1) / wall, 'rows': rows}
+
+
+def write_outputs(result: Dict[str, object], out: Path, plots: bool) -> List[Path]:
+    out.mkdir(parents=True, exist_ok=True)
+    rows = result['rows']
+    written = [out / 'results.csv', out / 'results.json']
+    with open(written[0], 'w', newline='') as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    written[1].write_text(json.dumps(result, indent=1) + '\n')
+    if plots:
+        written.append(plot_sweep(result, out))
+    return written
+
+
+def plot_sweep(result: Dict[str, object], out: Path) -> Path:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    axes = list(result['config']['axes'])
+    first, others = axes[0], axes[1:]
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
+    groups: Dict[tuple, list] = {}
+    for row in result['rows']:
+        groups.setdefault((row['controller'],) + tuple(row[k] for k in others), []).append(row)
+    for key, group in list(groups.items())[:16]:
+        group.sort(key=lambda r: r[first])
+        x = [r[first] for r in group]
+        label = key[0] + ''.join(f', {k}={v:g}' for k, v in zip(others, key[1:]))
+        top.plot(x, [1000 * r['steady_position_error_m'] for r in group], 'o-', ms=3, label=label)
+        bottom.plot(x, [1000 * r['steady_lateral_m'] for r in group], 'o-', ms=3, label=label)
+    top.set_ylabel('steady |p - p_ref| [mm]')
+    bottom.set_ylabel('steady lateral error [mm]')
+    units = {'v_ref': 'm/s', 'initial_along': 'm', 'initial_lateral': 'm', 'initial_heading': 'rad'}
+    bottom.set_xlabel(f'{first} [{units[first]}]' if first in units else first)
+    c = result['config']
+    top.set_title(f'{c["trajectory"]}' + (f' r = {c["radius_m"]:g} m' if c['trajectory'] == 'circle' else '')
+                  + f', plant {c["preset"]}, last {c["window_s"]:.0f} s of {c["duration_s"]:.0f} s')
+    for a in (top, bottom):
+        a.grid(True, alpha=0.3)
+    top.legend(fontsize=7)
+    fig.tight_layout()
+    path = out / f'steady_state_vs_{first}.png'
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _key_values(items: Sequence[str], what: str) -> Dict[str, object]:
+    out: Dict[str, object] = {}
+    for item in items or ():
+        key, sep, value = item.partition('=')
+        if not sep or not key:
+            raise SweepError(f'{what} {item!r}: expected KEY=VALUE')
+        try:
+            out[key] = float(value)
+        except ValueError:
+            out[key] = value
+    return out
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    parser = _Parser(prog='sweep', description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument('--controllers', default='geometric_tracker,kanayama_tracker',
+                        help=f'comma-separated laws with a batch form ({", ".join(sorted(BATCH_LAWS))})')
+    parser.add_argument('--vary', action='append', metavar='NAME=SPEC', help='an axis (repeatable); see above')
+    parser.add_argument('--random', type=int, default=0, metavar='N', help='N random points instead of the grid')
+    parser.add_argument('--gain', action='append', metavar='LAW.NAME=VALUE', help='a fixed gain, e.g. geometric_tracker.k_x=2')
+    parser.add_argument('--trajectory', default='circle', help='reference name (v_ref axis: circle or line)')
+    parser.add_argument('--radius', type=float, default=1.0, help='circle radius for the v_ref axis [m]')
+    parser.add_argument('--reference-param', action='append', metavar='KEY=VALUE', help='reference parameter (repeatable)')
+    parser.add_argument('--preset', default='paper_deadband', help='plant preset (first_order inner loop)')
+    parser.add_argument('--duration', type=float, default=0.0, help='simulated seconds (0: long enough for the slowest v_ref)')
+    parser.add_argument('--window', type=float, default=0.0, help='steady-state window at the end [s] (0: last quarter)')
+    parser.add_argument('--dt', type=float, default=0.01, help='control period [s]')
+    parser.add_argument('--max-substep', type=float, default=0.0, help='plant substep [s] (0: = dt)')
+    parser.add_argument('--seed', type=int, default=0, help='seed of noise and random sampling')
+    parser.add_argument('--max-points', type=int, default=100000, help='refuse larger sweeps')
+    parser.add_argument('--out', default='bags/sweep', help='output directory')
+    parser.add_argument('--no-plots', action='store_true', help='CSV and JSON only')
+    parser.add_argument('--quiet', action='store_true', help='no progress bar')
+    opts = parser.parse_args(argv)
+    try:
+        opts.controllers = [c.strip() for c in opts.controllers.split(',') if c.strip()]
+        if not opts.controllers:
+            raise SweepError('--controllers: none given')
+        for name, value in (('--dt', opts.dt), ('--radius', opts.radius)):
+            if not (math.isfinite(value) and value > 0):
+                raise SweepError(f'{name} must be > 0, got {value}')
+        if opts.duration < 0 or opts.window < 0 or opts.random < 0 or opts.max_substep < 0:
+            raise SweepError('--duration, --window, --random and --max-substep must be >= 0')
+        opts.reference_params = _key_values(opts.reference_param, '--reference-param')
+        gains: Dict[str, Dict[str, float]] = {}
+        for key, value in _key_values(opts.gain, '--gain').items():
+            law, dot, name = key.partition('.')
+            if not dot or law not in opts.controllers or not isinstance(value, float):
+                raise SweepError(f'--gain {key}={value}: expected LAW.NAME=NUMBER for a selected law')
+            gains.setdefault(law, {})[name] = value
+        opts.gains = gains
+        result = run_sweep(opts)
+        written = write_outputs(result, Path(opts.out), not opts.no_plots)
+    except SweepError as exc:
+        print(f'sweep: error: {exc}', file=sys.stderr)
+        return 2
+    print(f'sweep: {result["points_per_controller"]} points x {len(opts.controllers)} controllers, '
+          f'{result["config"]["duration_s"]:.0f} s simulated each, wall {result["wall_s"]:.2f} s '
+          f'({result["robot_steps_per_s"] / 1e6:.2f} M robot-steps/s)')
+    print('wrote ' + ', '.join(str(p) for p in written))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
