@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import fcntl
 import json
 import os
 import shutil
@@ -41,9 +40,9 @@ from nmr_sim.core_loop import run_closed_loop
 from nmr_sim.fleet import cross_talk_problems, run_fleet
 from nmr_sim.plant import PRESETS, DiffDrivePlant, params_from_preset
 from nmr_sim.reference import make_reference
+from nmr_sim.process_runner import allocate_domain
 from nmr_sim.scenario import Scenario
 
-LOCK_DIR = Path('/tmp/nmr_test_domains')   # shared with tests/conftest.py: no two users of one domain
 
 
 class Table:
@@ -164,32 +163,11 @@ def bench_monte_carlo(t: Table, quick: bool):
 
 
 # ---------------------------------------------------------------- DDS
-class Domain:
-    """A ROS_DOMAIN_ID held with the tests' lock files."""
-
-    def __enter__(self):
-        LOCK_DIR.mkdir(exist_ok=True)
-        for domain in range(230, 19, -1):
-            handle = open(LOCK_DIR / f'{domain}.lock', 'w')
-            try:
-                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except BlockingIOError:
-                handle.close()
-                continue
-            self.handle, self.domain = handle, domain
-            return domain
-        raise RuntimeError('no free ROS domain id')
-
-    def __exit__(self, *exc):
-        fcntl.flock(self.handle, fcntl.LOCK_UN)
-        self.handle.close()
-
-
 def bench_lockstep(t: Table, work: Path, quick: bool, core_rate: float):
     duration = 20.0 if quick else 40.0
     base = Scenario(controller='geometric_tracker', trajectory='circle', preset='paper_deadband',
                     lockstep=True, rate=100.0, duration=duration)
-    with Domain() as domain:
+    with allocate_domain() as domain:
         result = run_fleet(1, base, domain, work / 'lockstep', timeout=300.0)
         # a short run too: the CPU difference per step is the steady cost, start-up excluded
         short = run_fleet(1, dataclasses.replace(base, duration=duration / 4), domain, work / 'lockstep_short',
@@ -214,7 +192,7 @@ def bench_lockstep(t: Table, work: Path, quick: bool, core_rate: float):
 def _real_time_run(rate: float, duration: float, work: Path):
     base = Scenario(controller='geometric_tracker', trajectory='circle', preset='paper_deadband',
                     lockstep=False, rate=rate, duration=duration)
-    with Domain() as domain:
+    with allocate_domain() as domain:
         result = run_fleet(1, base, domain, work, timeout=120.0)
     bag = Path(result['robots'][0]['bag'])
     log_ns, stamp_ns = [], []
@@ -272,7 +250,7 @@ def bench_fleet(t: Table, work: Path, sizes, duration: float, base_rate=None):
     for n in sizes:
         scenario = Scenario(controller='geometric_tracker', trajectory='circle', preset='paper_deadband',
                             lockstep=True, rate=100.0, duration=duration)
-        with Domain() as domain:
+        with allocate_domain() as domain:
             started = time.monotonic()
             # LOCALHOST discovery (no multicast) matched only ~32 participants here: SUBNET above 8 robots
             result = run_fleet(n, scenario, domain, work / f'fleet{n}', timeout=120.0 + 30.0 * n,

@@ -1,6 +1,7 @@
 """The one ``main`` of every nmr node: --help, init, spin, clean shutdown."""
 from __future__ import annotations
 
+import faulthandler
 import sys
 from typing import Callable, Optional, Sequence
 
@@ -24,6 +25,7 @@ def run_node(node_class: Callable[..., 'rclpy.node.Node'], args: Optional[Sequen
     ``--help`` prints the node class docstring (its topics and parameters).
     """
     argv = list(sys.argv if args is None else args)
+    faulthandler.enable()  # a hung node killed with SIGABRT logs its Python stack
     if _wants_help(argv):
         print(node_class.__doc__ or node_class.__name__)
         return 0

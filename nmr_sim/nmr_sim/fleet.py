@@ -33,7 +33,7 @@ from nmr_msgs_util.bag_io import read_messages
 from nmr_msgs_util.errors import NmrError
 from nmr_msgs_util.metrics import tracking_metrics
 from nmr_msgs_util.series import load_run
-from nmr_sim.process_runner import NodeSpec, ProcessGroup
+from nmr_sim.process_runner import NodeSpec, ProcessGroup, allocate_domain
 from nmr_sim.scenario import Scenario, closed_loop_nodes
 
 PLANT = 'diff_drive_sim'
@@ -232,14 +232,15 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument('--duration', type=float, default=10.0, help='simulated seconds per robot')
     parser.add_argument('--rate', type=float, default=100.0, help='step rate [Hz] (lockstep: sim time)')
     parser.add_argument('--real-time', action='store_true', help='real time instead of lockstep')
-    parser.add_argument('--domain', type=int, default=None, help='ROS_DOMAIN_ID (default: 100 + pid %% 100)')
+    parser.add_argument('--domain', type=int, default=None, help='preferred ROS_DOMAIN_ID (default: any free one)')
     parser.add_argument('--out', default='bags/fleet', help='work directory (bags, logs, fleet.json)')
     opts = parser.parse_args(argv)
-    domain = opts.domain if opts.domain is not None else 100 + os.getpid() % 100
     base = Scenario(controller=opts.controller, trajectory=opts.trajectory, preset=opts.preset,
                     lockstep=not opts.real_time, rate=opts.rate, duration=opts.duration)
     try:
-        result = run_fleet(opts.robots, base, domain, Path(opts.out), timeout=opts.duration * 5 + 30 * opts.robots)
+        with allocate_domain(opts.domain) as domain:
+            result = run_fleet(opts.robots, base, domain, Path(opts.out),
+                               timeout=opts.duration * 5 + 30 * opts.robots)
     except NmrError as exc:
         print(f'fleet: error: {exc}', file=sys.stderr)
         return 1

@@ -166,7 +166,13 @@ class ProcessGroup:
         try:
             proc.wait(timeout)
         except subprocess.TimeoutExpired:
-            pass
+            # a node that ignores SIGINT: SIGABRT makes its faulthandler (run_node) log where
+            # it hangs, then SIGKILL
+            _signal_group(proc, signal.SIGABRT)
+            try:
+                proc.wait(2.0)
+            except subprocess.TimeoutExpired:
+                pass
         _signal_group(proc, signal.SIGKILL)  # the stragglers, and any orphans left in its group
         proc.wait()
         return proc.returncode
