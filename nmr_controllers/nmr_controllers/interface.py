@@ -30,6 +30,19 @@ class Law(Protocol):
                 reference: ReferenceSample) -> ControllerOutput: ...
 
 
+class MemorylessLaw:
+    """Base of the laws without internal state: keeps the gains; ``reset`` has nothing to do."""
+
+    Gains: ClassVar[type]
+    measurement: ClassVar[str] = 'odom'
+
+    def __init__(self, gains=None):
+        self.gains = self.Gains() if gains is None else gains
+
+    def reset(self) -> None:
+        pass
+
+
 _REGISTRY: Dict[str, Type[Law]] = {}
 
 

@@ -13,19 +13,8 @@ from typing import Callable, Dict, List, Optional
 
 import numpy as np
 
-from nmr_msgs_util.geometry import robot_frame_error
+from nmr_msgs_util.geometry import robot_frame_error, unicycle_step_scalar as unicycle_step
 from nmr_msgs_util.types import ReferenceSample, RobotState
-
-
-def unicycle_step(x, y, yaw, v, omega, dt):
-    """Exact pose after holding (v, omega) for dt."""
-    if abs(omega * dt) < 1e-9:
-        mid = yaw + 0.5 * omega * dt
-        return x + v * dt * math.cos(mid), y + v * dt * math.sin(mid), yaw + omega * dt
-    new_yaw = yaw + omega * dt
-    radius = v / omega
-    return (x + radius * (math.sin(new_yaw) - math.sin(yaw)),
-            y - radius * (math.cos(new_yaw) - math.cos(yaw)), new_yaw)
 
 
 @dataclass

@@ -60,7 +60,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nmr_controllers.interface import register
+from nmr_controllers.interface import MemorylessLaw, register
 from nmr_msgs_util.gains import gain, validate
 from nmr_msgs_util.geometry import robot_frame_error
 from nmr_msgs_util.types import ControllerOutput, ReferenceSample, RobotState, VelocityCommand
@@ -101,18 +101,10 @@ def kanayama_law(along_track, lateral, heading, v_ref, omega_ref, k_x, k_y, k_th
 
 
 @register('kanayama_tracker')
-class KanayamaTracker:
+class KanayamaTracker(MemorylessLaw):
     """Kanayama et al. 1990 tracker (seed 001 App. C eq. 21); see the module docstring."""
 
     Gains = KanayamaGains
-    measurement = 'odom'
-
-    def __init__(self, gains: KanayamaGains = KanayamaGains()):
-        self.gains = gains
-        self.reset()
-
-    def reset(self) -> None:
-        pass  # memoryless law
 
     def compute(self, t: float, state: RobotState, reference: ReferenceSample) -> ControllerOutput:
         g = self.gains

@@ -76,7 +76,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from nmr_controllers.interface import register
+from nmr_controllers.interface import MemorylessLaw, register
 from nmr_msgs_util.gains import choice, gain, validate
 from nmr_msgs_util.geometry import robot_frame_error, wrap_angle
 from nmr_msgs_util.types import ControllerOutput, ReferenceSample, RobotState, VelocityCommand
@@ -116,18 +116,10 @@ def _sat(value: float) -> float:
 
 
 @register('smc_stabilizer')
-class SmcStabilizer:
+class SmcStabilizer(MemorylessLaw):
     """Seed 000 Sec. III.A point stabiliser; see the module docstring."""
 
     Gains = SmcStabilizerGains
-    measurement = 'odom'
-
-    def __init__(self, gains: SmcStabilizerGains = SmcStabilizerGains()):
-        self.gains = gains
-        self.reset()
-
-    def reset(self) -> None:
-        pass  # memoryless law
 
     def compute(self, t: float, state: RobotState, reference: ReferenceSample) -> ControllerOutput:
         g = self.gains

@@ -81,7 +81,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from nmr_controllers.interface import register
+from nmr_controllers.interface import MemorylessLaw, register
 from nmr_msgs_util.gains import choice, gain, validate
 from nmr_msgs_util.geometry import robot_frame_error
 from nmr_msgs_util.types import ControllerOutput, ReferenceSample, RobotState, VelocityCommand
@@ -146,18 +146,10 @@ def published_law(error, reference: ReferenceSample, k_1: float, k_2: float, bou
 
 
 @register('smc_tracker')
-class SmcTracker:
+class SmcTracker(MemorylessLaw):
     """Seed 000 eq. (20)-(21) sliding-mode tracker; see the module docstring."""
 
     Gains = SmcTrackerGains
-    measurement = 'odom'
-
-    def __init__(self, gains: SmcTrackerGains = SmcTrackerGains()):
-        self.gains = gains
-        self.reset()
-
-    def reset(self) -> None:
-        pass  # memoryless law
 
     def compute(self, t: float, state: RobotState, reference: ReferenceSample) -> ControllerOutput:
         g = self.gains
