@@ -252,9 +252,7 @@ def bench_fleet(t: Table, work: Path, sizes, duration: float, base_rate=None):
                             lockstep=True, rate=100.0, duration=duration)
         with allocate_domain() as domain:
             started = time.monotonic()
-            # LOCALHOST discovery (no multicast) matched only ~32 participants here: SUBNET above 8 robots
-            result = run_fleet(n, scenario, domain, work / f'fleet{n}', timeout=120.0 + 30.0 * n,
-                               discovery_range='LOCALHOST' if n <= 8 else 'SUBNET')
+            result = run_fleet(n, scenario, domain, work / f'fleet{n}', timeout=120.0 + 30.0 * n)
         problems = cross_talk_problems(result)
         agg = result['aggregate_steps_per_s']
         base_rate = base_rate or agg

@@ -28,6 +28,7 @@ from pathlib import Path
 from typing import Dict, List, Optional, Sequence
 
 import numpy as np
+from ament_index_python.packages import get_package_share_directory
 
 from nmr_msgs_util.bag_io import read_messages
 from nmr_msgs_util.errors import NmrError
@@ -113,14 +114,13 @@ def _cpu_seconds(pid: int) -> Optional[float]:
 
 def run_fleet(n: int, base: Scenario, domain_id: int, work_dir: Path, timeout: float = 300.0,
               spacing: float = 5.0, record: bool = True, own_clock: bool = True,
-              settle_time: float = 5.0, discovery_range: str = 'LOCALHOST') -> Dict[str, object]:
+              settle_time: float = 5.0) -> Dict[str, object]:
     """Start n robots, wait until every plant has finished its duration, stop everything and
     evaluate each robot's bag: step rate, tracking metrics and the cross-talk checks.
 
-    ``discovery_range``: ROS_AUTOMATIC_DISCOVERY_RANGE of every process. With 'LOCALHOST'
-    (the project default: no multicast, 127.0.0.1 as a static peer) only about 32 participants
-    found each other here (robots 9+ of a 20-robot fleet never matched); 'SUBNET' (multicast)
-    has no such limit. Either way the domain id isolates the fleet.
+    Discovery stays localhost-only; above 32 processes per domain the Fast DDS profile
+    ``share/nmr_sim/config/fastdds_many_participants.xml`` is loaded (unless the caller set
+    FASTRTPS_DEFAULT_PROFILES_FILE), without which processes 33+ never discover each other.
 
     Raises NmrError when a node dies early or the run exceeds ``timeout`` wall seconds.
     """
@@ -140,7 +140,10 @@ def run_fleet(n: int, base: Scenario, domain_id: int, work_dir: Path, timeout: f
     scenarios = [robot_scenario(base, k, spacing, bag_dir) for k in range(1, n + 1)]
     started = time.monotonic()
     with ExitStack() as stack:
-        env = {'ROS_AUTOMATIC_DISCOVERY_RANGE': discovery_range}
+        env = {}
+        if 4 * n > 32 and 'FASTRTPS_DEFAULT_PROFILES_FILE' not in os.environ:
+            env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(
+                Path(get_package_share_directory('nmr_sim')) / 'config' / 'fastdds_many_participants.xml')
         groups = [stack.enter_context(ProcessGroup(domain_id, work_dir / 'logs' / f'robot{k}', env))
                   for k in range(1, n + 1)]
         # on any exit: SIGINT to every robot's processes at once (runs before the groups' own

@@ -8,7 +8,8 @@ Seed 001 (geometric tracker, "I + Delta" robot), Sec. 7:
   the Fig. 8 ramp (0 until 2 s, smooth to v_end by 4 s); initial errors
   dx^v = 0.04 m, dy^v = -0.08 m, dphi^v = -0.02 rad (printed "Axe---0.04;
   Af=-0.08; Atp+=-0.02"); v_end in {1.0, 0.5, 0.25} m/s ("three or four
-  simulations" with different reference signals; the values are not legible).
+  simulations" with different reference signals; the values are not legible);
+  each run lasts 4 s + 10 m / v_end.
 * sim 2: as sim 1 with d_v = 0.05 m/s, v_end in {1.0, 0.5} (legend of Fig. 10).
 * sim 3: d_v = 0.07, d_omega = 0.05, K_x = K_z = 2, omega_end = 1 rad/s,
   v_end in {1.0, 0.5, 0.25, 0.03} (0.03 < omega |dx_ss| = 0.035: eq. 14 has
@@ -79,8 +80,9 @@ def cases() -> Dict[str, Case]:
 
     start = _pose_from_robot_frame_error(0.04, -0.08, -0.02)
     for v in (1.0, 0.5, 0.25):
+        # long enough for 10 m of travel: the lateral error decays per metre, not per second
         add(f'seed001_sim1_v{v}', f'v_end = {v} m/s', controller='geometric_tracker', trajectory='line',
-            preset='ideal', duration=20.0, initial_pose=start, controller_parameters=_geometric(5.0),
+            preset='ideal', duration=4.0 + 10.0 / v, initial_pose=start, controller_parameters=_geometric(5.0),
             reference_parameters={'line.speed': v})
     for v in (1.0, 0.5):
         add(f'seed001_sim2_v{v}', f'v_end = {v} m/s', controller='geometric_tracker', trajectory='line',

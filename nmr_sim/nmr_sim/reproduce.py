@@ -70,7 +70,7 @@ class Claim:
 
 def _sim1(r: Runs):
     worst = max(final_distance(r[f'seed001_sim1_v{v}']) for v in (1.0, 0.5, 0.25))
-    return f'largest final |(dx, dy)| = {worst * 1e3:.3f} mm', HOLDS if worst < 1e-3 else FAILS
+    return f'largest final ‖(dx, dy)‖ = {worst * 1e3:.3f} mm', HOLDS if worst < 1e-3 else FAILS
 
 
 def _geometric_convergence(r: Runs):
@@ -91,7 +91,7 @@ def _sim3(r: Runs):
     ss = [math.hypot(*steady(r[f'seed001_sim3_v{v}'])[:2]) for v in (1.0, 0.5, 0.25)]
     wobble = steady(r['seed001_sim3_v0.03'])[3]
     grows = ss[0] < ss[1] < ss[2]
-    text = ('|p|_ss = ' + ', '.join(f'{s * 1e3:.1f}' for s in ss) + ' mm for radius 1, 0.5, 0.25 m; '
+    text = ('‖p‖_ss = ' + ', '.join(f'{s * 1e3:.1f}' for s in ss) + ' mm for radius 1, 0.5, 0.25 m; '
             f'radius 0.03 m: error std {wobble * 1e3:.1f} mm over the last 10 s')
     return text, HOLDS if grows and wobble > 1e-3 else (PARTLY if grows else FAILS)
 
@@ -99,13 +99,13 @@ def _sim3(r: Runs):
 def _sim4(r: Runs):
     ss = [math.hypot(*steady(r[f'seed001_sim4_v{v}'])[:2]) for v in (1.0, 0.5, 0.25, 0.03)]
     spread = max(ss) - min(ss)
-    text = '|p|_ss = ' + ', '.join(f'{s * 1e3:.2f}' for s in ss) + ' mm for v = 1, 0.5, 0.25, 0.03 m/s'
+    text = '‖p‖_ss = ' + ', '.join(f'{s * 1e3:.2f}' for s in ss) + ' mm for v = 1, 0.5, 0.25, 0.03 m/s'
     return text, HOLDS if spread < 1e-3 else FAILS
 
 
 def _kanayama(r: Runs):
     dy = [abs(steady(r[f'seed001_kanayama_v{v}'])[1]) for v in (1.0, 0.5, 0.25, 0.03)]
-    text = '|dy_ss| = ' + ', '.join(f'{d * 1e3:.2f}' for d in dy) + ' mm for v = 1, 0.5, 0.25, 0.03 m/s'
+    text = '‖dy_ss‖ = ' + ', '.join(f'{d * 1e3:.2f}' for d in dy) + ' mm for v = 1, 0.5, 0.25, 0.03 m/s'
     return text, HOLDS if dy[-1] > 4 * dy[0] else FAILS
 
 
@@ -144,7 +144,7 @@ def _hgo_tracking(r: Runs):
     hgo = steady(r['seed000_sine_hgo'], 20.0)
     raw = steady(r['seed000_sine_smc_noisy'], 20.0)
     h, s = math.hypot(*hgo[:2]), math.hypot(*raw[:2])
-    return (f'mean |(dx, dy)| over the last 20 s: HGO {h * 1e3:.2f} mm (std {hgo[3] * 1e3:.2f}), '
+    return (f'mean ‖(dx, dy)‖ over the last 20 s: HGO {h * 1e3:.2f} mm (std {hgo[3] * 1e3:.2f}), '
             f'raw-pose SMC {s * 1e3:.2f} mm (std {raw[3] * 1e3:.2f}); bounded by the 5 mm noise, not zero',
             PARTLY if h < 0.01 else FAILS)
 
@@ -185,10 +185,13 @@ def markdown_table(rows: List[Dict[str, str]]) -> str:
     return '\n'.join(lines) + '\n'
 
 
-def run_cases(selected: Dict[str, Case], out: Path, domain: int) -> Runs:
+def run_cases(selected: Dict[str, Case], out: Path, domain: int, reuse: bool = False) -> Runs:
     runs: Runs = {}
     for i, (key, case) in enumerate(selected.items(), 1):
         bag = out / key
+        if reuse and (bag / 'metadata.yaml').exists():
+            runs[key] = load_run(bag)
+            continue
         fresh_bag_dir(bag)
         started = time.monotonic()
         scenario = dataclasses.replace(case.scenario, bag=str(bag))
@@ -205,6 +208,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument('--out', default='bags/reproduce', help='directory for the bags, figures and tables')
     parser.add_argument('--domain', type=int, default=None, help='preferred ROS_DOMAIN_ID (default: any free one)')
     parser.add_argument('--only', default='', help='run only cases whose key contains this text (no claims table)')
+    parser.add_argument('--reuse', action='store_true', help='keep the complete bags already in --out, run the rest')
     opts = parser.parse_args(argv)
     out = Path(opts.out)
     all_cases = cases()
@@ -214,7 +218,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return 2
     try:
         with allocate_domain(opts.domain) as domain:
-            runs = run_cases(selected, out, domain)
+            runs = run_cases(selected, out, domain, opts.reuse)
     except NmrError as exc:
         print(f'reproduce: error: {exc}', file=sys.stderr)
         return 1
