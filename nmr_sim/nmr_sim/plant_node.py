@@ -122,7 +122,14 @@ class PlantNode(Node):
         self._wheels_pub = self.create_publisher(JointState, 'wheel_states', depth)
         # reliable (lockstep must not lose a tick); best-effort subscribers match it too
         self._pose_pub = self.create_publisher(PoseWithCovarianceStamped, 'pose_measurement', depth)
-        self.create_subscription(TwistStamped if self._stamped else Twist, 'cmd_vel', self._on_cmd, 10)
+        self._cmd_sub = self.create_subscription(TwistStamped if self._stamped else Twist, 'cmd_vel',
+                                                 self._on_cmd, 10)
+        self._state_publishers = {'odom': self._odom_pub, 'ground_truth': self._truth_pub,
+                                  'wheel_states': self._wheels_pub, 'pose_measurement': self._pose_pub}
+        unknown = sorted(set(self._wait_for) - set(self._state_publishers))
+        if unknown:
+            raise ParameterError(f'parameter lockstep_wait_for: {unknown} are not topics of this node; '
+                                 f'choose from {sorted(self._state_publishers)}')
         if self._mode == 'lockstep':
             self._clock_pub = self.create_publisher(Clock, '/clock', 10)
             self._sim_ns = 0
@@ -206,9 +213,11 @@ class PlantNode(Node):
 
     # -- lockstep ----------------------------------------------------------------
     def _publish_step(self) -> None:
-        self._clock_pub.publish(Clock(clock=conv.ns_to_stamp(self._sim_ns)))
+        # the controller's inputs first (they start the critical path), /clock last: the
+        # reference node publishes ahead of the clock, so it is off the critical path
         self._publish_pose_measurement(self._sim_ns)
         self._publish_state(self._sim_ns)
+        self._clock_pub.publish(Clock(clock=conv.ns_to_stamp(self._sim_ns)))
         self._published_at = time.monotonic()
 
     def _advance(self, command: VelocityCommand) -> None:
@@ -225,8 +234,11 @@ class PlantNode(Node):
     def _lockstep_watchdog(self) -> None:
         now = time.monotonic()
         if self._published_at is None:
-            if self.count_publishers('cmd_vel') > 0 and all(
-                    self.count_subscribers(topic) >= n for topic, n in self._wait_for.items()):
+            # matched DDS readers, not the graph's subscriber count: a subscription can be
+            # in the graph before its data path exists (seen with 80 processes)
+            if self._cmd_sub.get_publisher_count() > 0 and all(
+                    self._state_publishers[topic].get_subscription_count() >= n
+                    for topic, n in self._wait_for.items()):
                 self._publish_step()
             elif now - self._started_at > self._startup_timeout:
                 raise FatalError(f'lockstep: no cmd_vel publisher or too few subscribers on {self._wait_for} '
