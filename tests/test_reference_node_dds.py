@@ -1,0 +1,63 @@
+"""``reference_trajectory`` as a process: the latched path, the sample grid, start
+offset, and the hold after a bounded reference ends."""
+from __future__ import annotations
+
+import math
+
+import pytest
+from geometry_msgs.msg import AccelStamped
+from nav_msgs.msg import Odometry, Path
+from rclpy.qos import DurabilityPolicy, QoSProfile
+
+from nmr_msgs_util import conversions as conv
+from nmr_sim.process_runner import NodeSpec
+from nmr_sim.reference import make_reference
+from ros_probe import nodes, probe  # noqa: F401 (fixtures)
+
+pytestmark = pytest.mark.integration
+
+
+def test_path_is_latched_and_samples_follow_the_trajectory(nodes, probe):
+    # a short line (2 m at 0.5 m/s after the 2 s ramp) that starts 1 s late
+    params = {'trajectory': 'line', 'rate': 50.0, 'start_time': 1.0, 'line.speed': 0.5, 'line.length': 2.0}
+    nodes.start(NodeSpec('nmr_sim', 'reference_trajectory', 'reference_trajectory', params))
+    samples = probe.subscribe(Odometry, 'reference', qos=100)
+    accels = probe.subscribe(AccelStamped, 'reference_accel', qos=100)
+    probe.wait_for_publishers('reference')
+    # subscribed after the node started: transient-local QoS still delivers the whole path
+    path = probe.subscribe(Path, 'reference_path', qos=QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    probe.wait_for_messages(path, 1)
+    poses = path.messages[0].poses
+    assert len(poses) > 50
+    assert poses[-1].pose.position.x == pytest.approx(2.0, abs=1e-6)  # the line's end
+    # samples lie on the 20 ms grid; reference time starts when a subscriber exists
+    probe.collect(samples, lambda msgs: len(msgs) >= 400, timeout=30.0)
+    msgs = samples.messages
+    ns = [conv.stamp_to_ns(m.header.stamp) for m in msgs]  # integers: seconds since 1970 lose ns
+    assert {b - a for a, b in zip(ns, ns[1:])} == {20_000_000}
+    stamps = [(n - ns[0]) * 1e-9 for n in ns]
+    t0 = 0.0
+    line = make_reference('line', {'speed': 0.5, 'length': 2.0})
+    for m, t in zip(msgs, stamps):
+        tau = t - t0 - 1.0  # the start_time offset
+        expected = line.sample(max(tau, 0.0))
+        assert m.pose.pose.position.x == pytest.approx(expected.x if tau > 0 else 0.0, abs=1e-9)
+        assert m.twist.twist.linear.x == pytest.approx(expected.v if tau > 0 else 0.0, abs=1e-9)
+    # at rest before start_time + ramp_start (1 + 2 s), moving after the ramp
+    assert all(m.twist.twist.linear.x == 0.0 for m, t in zip(msgs, stamps) if t - t0 < 3.0)
+    assert max(m.twist.twist.linear.x for m in msgs) == pytest.approx(0.5, abs=1e-9)
+    # every reference has its acceleration under the same stamp
+    probe.collect(accels, lambda a: {conv.stamp_to_ns(x.header.stamp) for x in a} >= set(ns[:300]), timeout=10.0)
+
+
+def test_bounded_reference_holds_its_final_pose(nodes, probe):
+    # 0.3 m at 1 m/s with no ramp: over after well under a second; then v = omega = 0 at the end
+    params = {'trajectory': 'line', 'rate': 50.0, 'line.speed': 1.0, 'line.length': 0.3,
+              'line.ramp_start': 0.0, 'line.ramp_end': 0.0}
+    nodes.start(NodeSpec('nmr_sim', 'reference_trajectory', 'reference_trajectory', params))
+    samples = probe.subscribe(Odometry, 'reference', qos=100)
+    probe.collect(samples, lambda msgs: len(msgs) >= 150, timeout=30.0)
+    tail = samples.messages[-50:]
+    assert all(m.twist.twist.linear.x == 0.0 and m.twist.twist.angular.z == 0.0 for m in tail)
+    assert all(m.pose.pose.position.x == pytest.approx(0.3, abs=1e-9) for m in tail)
+    assert all(math.isfinite(m.pose.pose.position.y) for m in tail)
