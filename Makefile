@@ -24,7 +24,10 @@ reproduce: install/.built
 	$(RUN) python -m nmr_sim.reproduce $(ARGS)
 
 bench: install/.built
-	$(RUN) python bench/run_all.py
+	$(RUN) python bench/run_all.py $(ARGS)
+
+soak: install/.built
+	$(RUN) python bench/soak.py $(ARGS)
 
 $(VENV)/.installed: requirements.txt requirements-bootstrap.txt
 	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
