@@ -1,0 +1,75 @@
+"""Bag reliability: a recorder signalled at random moments keeps everything it received, and
+the tools meet oversized input with a one-line error and bounded memory."""
+from __future__ import annotations
+
+import random
+import resource
+import shutil
+import signal
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from std_msgs.msg import UInt32
+
+from nmr_msgs_util.bag_io import read_messages
+from nmr_sim.process_runner import NodeSpec, ProcessGroup, executable_path
+from ros_probe import Probe, wait_for_log
+
+pytestmark = pytest.mark.integration
+
+SAMPLES = Path(__file__).resolve().parents[1] / 'bags' / 'samples'
+
+
+@pytest.mark.parametrize('seed', [1, 2, 3])
+def test_recorder_signalled_at_a_random_moment_keeps_every_received_message(domain_id, tmp_path, seed):
+    rng = random.Random(seed)
+    sig = rng.choice([signal.SIGINT, signal.SIGTERM])
+    bag = tmp_path / 'bag'
+    with ProcessGroup(domain_id, tmp_path / 'logs') as group, Probe(domain_id) as probe:
+        group.start(NodeSpec('nmr_msgs_util', 'record', 'recorder', arguments=('-o', str(bag), 'counter')))
+        pub = probe.publisher(UInt32, 'counter', qos=1000)
+        probe.wait_for_subscribers(pub)
+        wait_for_log(group, 'recorder', 'recording /counter')
+        sent = 0
+        stop_after = rng.uniform(0.3, 1.5)  # seconds of publishing at ~500 Hz, then the signal
+        deadline = probe.now_ns() + int(stop_after * 1e9)
+        while probe.now_ns() < deadline:
+            pub.publish(UInt32(data=sent))
+            sent += 1
+            probe.spin_for(0.002)
+        code = group.stop('recorder', sig=sig)
+        log = group.log('recorder')
+    assert code == 0, log
+    numbers = [m.message.data for m in read_messages(bag)]
+    # the bag is complete and readable; what it holds is a gap-free run of what was sent
+    # (the signal may arrive while the last few are still in flight: those were never received)
+    assert numbers, log
+    assert numbers == list(range(numbers[0], numbers[0] + len(numbers)))
+    assert numbers[0] == 0 and len(numbers) >= 0.9 * sent, (len(numbers), sent)
+    assert f'bag closed: {len(numbers)} messages' in log
+
+
+def test_oversized_input_fails_fast_with_one_line_error_and_bounded_memory(tmp_path):
+    # a 4 GiB sparse bag (no disk used): a real bag's metadata.yaml, its .mcap replaced by zeros
+    sample = SAMPLES / 'seed001_mart'
+    bag = tmp_path / 'huge'
+    bag.mkdir()
+    shutil.copy(sample / 'metadata.yaml', bag / 'metadata.yaml')
+    with open(bag / 'seed001_mart_0.mcap', 'wb') as f:
+        f.truncate(4 * 1024 ** 3)
+    lone = tmp_path / 'lone.mcap'
+    with open(lone, 'wb') as f:
+        f.truncate(4 * 1024 ** 3)
+    for tool, target in (('report', bag), ('play', bag), ('recover', lone), ('recover', bag)):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+        result = subprocess.run([str(executable_path('nmr_msgs_util', tool)), str(target),
+                                 *(('-o', str(tmp_path / f'out_{tool}_{target.name}')) if tool != 'play' else ())],
+                                capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL)
+        peak_mb = max(before, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss) / 1024
+        lines = [line for line in result.stderr.splitlines() if line.strip()]
+        assert result.returncode != 0 and 'Traceback' not in result.stderr, (tool, result.stderr[-500:])
+        assert len(lines) == 1 and lines[0].startswith('error: '), (tool, lines)
+        # a 4 GiB file is never loaded: a process peaks far below its size
+        assert peak_mb < 400, (tool, peak_mb)
