@@ -60,3 +60,13 @@ def test_pure_cores_do_not_import_rclpy():
             ROOT / 'nmr_sim/nmr_sim/core_loop.py']
     offenders = [str(p.relative_to(ROOT)) for p in pure if re.search(r'^\s*(import|from) rclpy', p.read_text(), re.M)]
     assert not offenders
+
+
+def test_nothing_from_a_bag_or_a_file_is_evaluated_or_unpickled():
+    """Bags are decoded by their CDR schema, YAML only with safe loaders: no code paths that
+    could run what a file contains."""
+    sources = [p for pkg in PACKAGES for p in (ROOT / pkg / pkg).rglob('*.py')]
+    risky = re.compile(r'\b(pickle|marshal|shelve)\b|(?<![\w.])(eval|exec)\(|(?<!\w)yaml\.(unsafe_)?load\(|yaml\.Loader\b')
+    offenders = [f'{p.relative_to(ROOT)}:{i}' for p in sources
+                 for i, line in enumerate(p.read_text().splitlines(), 1) if risky.search(line)]
+    assert not offenders

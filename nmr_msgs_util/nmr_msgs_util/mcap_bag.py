@@ -203,7 +203,7 @@ class SplitBagWriter:
         ends = [f['starting_time']['nanoseconds_since_epoch'] + f['duration']['nanoseconds']
                 for f in self._closed_files if f['message_count']]
         start = min(starts) if starts else 0
-        yaml = _yaml()
+        safe_yaml = _yaml()  # ruamel, typ='safe'
         metadata = {'rosbag2_bagfile_information': {
             'version': 9,
             'storage_identifier': 'mcap',
@@ -213,7 +213,7 @@ class SplitBagWriter:
             'message_count': sum(self.counts.values()),
             'topics_with_message_count': [
                 {'topic_metadata': {'name': t.name, 'type': t.msgtype, 'serialization_format': 'cdr',
-                                    'offered_qos_profiles': yaml.load(t.qos_yaml) if t.qos_yaml else [],
+                                    'offered_qos_profiles': safe_yaml.load(t.qos_yaml) if t.qos_yaml else [],
                                     'type_description_hash': t.digest},
                  'message_count': self.counts[t.name]}
                 for t in self._topics.values()],
@@ -224,7 +224,7 @@ class SplitBagWriter:
             'ros_distro': 'jazzy',
         }}
         text = StringIO()
-        yaml.dump(metadata, text)
+        safe_yaml.dump(metadata, text)
         tmp = self.path / 'metadata.yaml.tmp'
         tmp.write_text(text.getvalue(), 'utf8')
         tmp.replace(self.path / 'metadata.yaml')
