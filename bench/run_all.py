@@ -273,12 +273,12 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--quick', action='store_true', help='reduced set, about a minute')
     parser.add_argument('--no-dds', action='store_true', help='cores and batch only (no node processes)')
-    parser.add_argument('--fleet', default=None, help='comma-separated fleet sizes (default 1,5,20; quick 1,3)')
+    parser.add_argument('--fleet', default=None, help='comma-separated fleet sizes (default 1,5; quick 1,3; 20 robots = 80 processes takes minutes: --fleet 1,5,20)')
     parser.add_argument('--fleet-duration', type=float, default=None, help='simulated s per fleet robot')
     parser.add_argument('--json', default=None, help='also write all figures to this JSON file')
     parser.add_argument('--keep', default=None, help='keep bags and logs in this directory')
     opts = parser.parse_args(argv)
-    sizes = [int(n) for n in (opts.fleet or ('1,3' if opts.quick else '1,5,20')).split(',')]
+    sizes = [int(n) for n in (opts.fleet or ('1,3' if opts.quick else '1,5')).split(',')]
     fleet_duration = opts.fleet_duration or (5.0 if opts.quick else 6.0)
     cores = os.cpu_count()
     try:
