@@ -87,8 +87,8 @@ def wrap(angle):
     return angle - TWO_PI * np.floor((angle + math.pi) * (1.0 / TWO_PI))
 
 
-def _linear_ode(w0, alpha, a, h):
-    """Vectorised ``diff_drive._linear_ode``: dw/dt = alpha - a w over h (arrays)."""
+def _exp_integrals(a, h):
+    """exp(-a h), phi1 = int_0^h exp(-a s) ds, phi2 = int_0^h phi1(s) ds (series for small a h)."""
     x = a * h
     decay = np.exp(-x)
     with np.errstate(divide='ignore', invalid='ignore'):
@@ -96,6 +96,12 @@ def _linear_ode(w0, alpha, a, h):
                         -np.expm1(-x) / a)
         phi2 = np.where(x < 1e-3, h * h * (0.5 - x / 6.0 + x * x / 24.0 - x ** 3 / 120.0 + x ** 4 / 720.0),
                         (h - phi1) / a)
+    return decay, phi1, phi2
+
+
+def _linear_ode(w0, alpha, a, h):
+    """Vectorised ``diff_drive._linear_ode``: dw/dt = alpha - a w over h (arrays)."""
+    decay, phi1, phi2 = _exp_integrals(a, h)
     return w0 * decay + alpha * phi1, w0 * phi1 + alpha * phi2
 
 
@@ -206,13 +212,7 @@ class BatchPlant:
             n_sub = max(1, math.ceil(dt / self.max_substep - 1e-9))
             h = dt / n_sub
             a = self._a
-            x = a * h
-            decay = np.exp(-x)
-            with np.errstate(divide='ignore', invalid='ignore'):
-                phi1 = np.where(x < 1e-3, h * (1.0 - x / 2.0 + x * x / 6.0 - x ** 3 / 24.0 + x ** 4 / 120.0),
-                                -np.expm1(-x) / a)
-                phi2 = np.where(x < 1e-3, h * h * (0.5 - x / 6.0 + x * x / 24.0 - x ** 3 / 120.0 + x ** 4 / 720.0),
-                                (h - phi1) / a)
+            decay, phi1, phi2 = _exp_integrals(a, h)
             corr = self.p['wheel_noise_correlation_time']
             n_decay = np.exp(-h / corr)
             kick = self.p['wheel_speed_noise'] * np.sqrt(-np.expm1(-2.0 * h / corr))
