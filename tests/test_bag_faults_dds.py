@@ -9,7 +9,6 @@ import signal
 import subprocess
 from pathlib import Path
 
-import numpy as np
 import pytest
 from std_msgs.msg import UInt32
 

@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nmr_msgs_util.bag_io import TYPESTORE, BagError, BagWriter, read_messages
+from nmr_msgs_util.bag_io import TYPESTORE, BagError, read_messages
 from nmr_msgs_util.conversions import NS_PER_S, stamp_to_ns
-from nmr_msgs_util.mcap_bag import iter_raw
+from nmr_msgs_util.mcap_bag import SplitBagWriter, iter_raw
 from nmr_sim.process_runner import NodeSpec, ProcessGroup, executable_path
 
 pytestmark = pytest.mark.integration
@@ -55,7 +55,7 @@ def _synthetic_bag(path: Path, seconds: float = 1.0, hz: float = 100.0) -> None:
     latched = Qos(QosHistory.KEEP_LAST, 1, QosReliability.RELIABLE, QosDurability.TRANSIENT_LOCAL,
                   zero, zero, QosLiveliness.AUTOMATIC, zero, False)
     odom_type = 'nav_msgs/msg/Odometry'
-    writer = BagWriter(path)
+    writer = SplitBagWriter(path)
     writer.add_topic('/odom', odom_type)
     writer.add_topic('/reference_path', 'nav_msgs/msg/Path', [latched])
     path_msg = PathMsg(Header(Time(0, 0), 'odom'), [])

@@ -8,7 +8,6 @@ eps_v = -d_v sign(v_d), eps_omega = -d_omega sign(omega_d)):
 """
 import math
 
-import numpy as np
 import pytest
 
 from nmr_controllers.laws.geometric import GeometricGains, GeometricTracker

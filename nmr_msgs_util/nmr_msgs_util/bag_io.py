@@ -1,4 +1,4 @@
-"""rosbag2-compatible MCAP bags: write raw CDR, read back deserialised (no rclpy).
+"""rosbag2-compatible MCAP bags read back deserialised (no rclpy); writing: ``mcap_bag``.
 
 A bag is a directory with ``metadata.yaml`` and one or more ``.mcap`` files (schema
 encoding ``ros2msg``, message encoding ``cdr``), as ``ros2 bag record -s mcap``
@@ -10,14 +10,12 @@ decoded by the CDR schema only.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Dict, Iterable, Iterator, NamedTuple, Optional, Sequence
+from typing import Dict, Iterable, Iterator, NamedTuple, Optional
 
-from rosbags.interfaces import Qos
-from rosbags.rosbag2 import Reader, StoragePlugin, Writer
-from rosbags.rosbag2.writer import CompressionFormat, CompressionMode
+from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from nmr_msgs_util.errors import NmrError
+from nmr_msgs_util.errors import NmrError, one_line
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -26,43 +24,7 @@ class BagError(NmrError, RuntimeError):
     """A bag that cannot be opened, read or written (one-line message)."""
 
     def __init__(self, message: str):
-        super().__init__(' '.join(str(message).split()))  # e.g. YAML errors span lines
-
-
-class BagWriter:
-    """Writes serialised messages to a new MCAP bag directory at ``path``."""
-
-    def __init__(self, path: Path | str, compress: bool = False):
-        self.path = Path(path)
-        if self.path.exists():
-            raise BagError(f'{self.path} exists already; choose a new output directory')
-        self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
-        if compress:
-            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-        self._writer.open()
-        self._connections: Dict[str, object] = {}
-        self.counts: Dict[str, int] = {}
-
-    def add_topic(self, topic: str, msgtype: str, qos: Sequence[Qos] = ()) -> None:
-        if topic in self._connections:
-            return
-        if msgtype not in TYPESTORE.fielddefs:
-            raise BagError(f'{topic}: message type {msgtype} is unknown to the Jazzy typestore')
-        self._connections[topic] = self._writer.add_connection(
-            topic, msgtype, typestore=TYPESTORE, offered_qos_profiles=list(qos))
-        self.counts[topic] = 0
-
-    def has_topic(self, topic: str) -> bool:
-        return topic in self._connections
-
-    def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
-        self._writer.write(self._connections[topic], int(timestamp_ns), data)
-        self.counts[topic] += 1
-
-    def close(self) -> None:
-        if self._writer is not None:
-            self._writer.close()
-            self._writer = None
+        super().__init__(one_line(message))  # e.g. YAML errors span lines
 
 
 class BagMessage(NamedTuple):

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import AccelStamped, PoseWithCovarianceStamped, Twist, TwistStamped, Vector3Stamped
+from geometry_msgs.msg import AccelStamped, Pose, PoseWithCovarianceStamped, Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 
 from nmr_msgs_util.types import ReferenceSample, RobotState, TrackingError, VelocityCommand
@@ -44,6 +44,13 @@ def _fill_pose(pose, x: float, y: float, yaw: float) -> None:
     pose.position.x, pose.position.y, pose.position.z = float(x), float(y), 0.0
     q = pose.orientation
     q.x, q.y, q.z, q.w = yaw_to_quaternion(float(yaw))
+
+
+def make_pose(x: float, y: float, yaw: float) -> Pose:
+    """geometry_msgs/Pose of a planar pose."""
+    pose = Pose()
+    _fill_pose(pose, x, y, yaw)
+    return pose
 
 
 def make_odometry(stamp_ns: int, frame_id: str, child_frame_id: str, x: float, y: float,

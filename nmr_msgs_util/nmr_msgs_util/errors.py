@@ -1,6 +1,11 @@
 """Errors a user can cause: reported as one line and a non-zero exit, never a traceback."""
 
 
+def one_line(exc: BaseException) -> str:
+    """An error message on one line (some libraries' messages span several)."""
+    return ' '.join(str(exc).split())
+
+
 class NmrError(Exception):
     """Base of every error a tool or node reports to its user as one line."""
 

@@ -4,8 +4,8 @@
 --max-bag-duration`` writes: one directory with ``metadata.yaml`` listing
 ``<name>_0.mcap``, ``<name>_1.mcap``, ... (relative paths), each file a
 complete MCAP file with its own schemas and channels (``ros2msg`` schemas,
-``cdr`` messages, the publishers' QoS in the channel metadata). It has the
-``BagWriter`` interface, so the recorder uses it for split and unsplit bags.
+``cdr`` messages, the publishers' QoS in the channel metadata). It is the
+suite's one bag writer, split or not.
 rosbags' ``Writer`` cannot split, so the files are written with the ``mcap``
 library and the metadata here (same layout rosbags writes, version 9).
 
@@ -28,15 +28,11 @@ from rosbags.rosbag2.metadata import dump_qos_v9
 from ruamel.yaml import YAML
 
 from nmr_msgs_util.bag_io import TYPESTORE, BagError
+from nmr_msgs_util.conversions import NS_PER_S
 
-NS_PER_S = 1_000_000_000
 DEFAULT_CHUNK_SIZE = 256 * 1024
 RECORD_OVERHEAD = 31 + 16  # bytes of an MCAP Message record besides its data, plus its index entry
 
-
-def one_line(exc: BaseException) -> str:
-    """An error message on one line (some libraries' messages span several)."""
-    return ' '.join(str(exc).split())
 
 
 def _yaml() -> YAML:

@@ -8,7 +8,7 @@ from typing import Callable, Optional, Sequence
 import rclpy
 from rclpy.executors import ExternalShutdownException
 
-from nmr_msgs_util.errors import Completed, NmrError
+from nmr_msgs_util.errors import Completed, NmrError, one_line
 
 
 def _wants_help(argv: Sequence[str]) -> bool:
@@ -29,16 +29,25 @@ def run_node(node_class: Callable[..., 'rclpy.node.Node'], args: Optional[Sequen
     if _wants_help(argv):
         print(node_class.__doc__ or node_class.__name__)
         return 0
-    rclpy.init(args=argv)
+    return run(argv, lambda: node_class(**kwargs))
+
+
+def run(argv: Sequence[str], make_node: Callable[[], 'rclpy.node.Node'],
+        body: Callable[['rclpy.node.Node'], object] = rclpy.spin) -> int:
+    """rclpy.init, ``body(make_node())`` (default: spin until SIGINT/SIGTERM), clean shutdown.
+
+    ``Completed`` is a clean exit (0); an ``NmrError`` is one ``error:`` line and exit code 2.
+    """
+    rclpy.init(args=list(argv))
     node = None
     code = 0
     try:
-        node = node_class(**kwargs)
-        rclpy.spin(node)
+        node = make_node()
+        body(node)
     except Completed as done:
         node.get_logger().info(f'done: {done}')
     except NmrError as exc:
-        print(f'error: {exc}', file=sys.stderr)
+        print(f'error: {one_line(exc)}', file=sys.stderr)
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

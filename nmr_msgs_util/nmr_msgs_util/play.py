@@ -21,10 +21,10 @@ import time
 from dataclasses import dataclass
 from typing import Callable, Dict, Iterable, Iterator, List, Optional, Sequence, Tuple, Union
 
-from nmr_msgs_util.errors import NmrError
-from nmr_msgs_util.mcap_bag import RawMessage, TopicInfo, bag_time_range, bag_topics, iter_raw, one_line
+from nmr_msgs_util.conversions import NS_PER_S
+from nmr_msgs_util.errors import NmrError, one_line
+from nmr_msgs_util.mcap_bag import RawMessage, TopicInfo, bag_time_range, bag_topics, iter_raw
 
-NS_PER_S = 1_000_000_000
 CLOCK_TOPIC = '/clock'
 POLL_S = 0.05  # longest sleep, so that SIGINT is noticed promptly
 
@@ -357,29 +357,17 @@ def main(args: Optional[List[str]] = None) -> int:
         return 2
 
     import rclpy
-    from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
 
-    rclpy.init(args=[argv[0]] + argv[cut:])
-    node = None
-    code = 0
-    try:
-        node = Node('player')
+    from nmr_msgs_util.node_main import run
+
+    def body(node) -> None:
         count = play(node, opts.bag, topics, remaps, opts.rate, opts.start_offset, opts.clock, opts.loop,
                      opts.wait_for_subscribers, opts.wait_timeout, rclpy.ok, opts.timing, ahead,
                      opts.reorder_window, lockstep, opts.lockstep_timeout)
         node.get_logger().info(f'played {count} messages from {opts.bag}')
-    except NmrError as exc:
-        print(f'error: {one_line(exc)}', file=sys.stderr)
-        code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
 
+    return run([argv[0]] + argv[cut:], lambda: Node('player'), body)
 
 if __name__ == '__main__':
     sys.exit(main())

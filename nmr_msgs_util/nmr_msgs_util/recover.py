@@ -24,8 +24,8 @@ from mcap.records import Channel, Chunk, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 from nmr_msgs_util.bag_io import BagError
-from nmr_msgs_util.errors import NmrError
-from nmr_msgs_util.mcap_bag import SplitBagWriter, one_line
+from nmr_msgs_util.errors import NmrError, one_line
+from nmr_msgs_util.mcap_bag import SplitBagWriter
 
 RECORD_SIZE_LIMIT = 1 << 28  # a longer record is a corrupt length field, not data
 

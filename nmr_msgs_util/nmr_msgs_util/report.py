@@ -19,12 +19,12 @@ import sys
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence
 
-from nmr_msgs_util.errors import NmrError
-from nmr_msgs_util.mcap_bag import iter_raw, one_line
+from nmr_msgs_util.conversions import NS_PER_S
+from nmr_msgs_util.errors import NmrError, one_line
+from nmr_msgs_util.mcap_bag import iter_raw
 from nmr_msgs_util.metrics import tracking_metrics
 from nmr_msgs_util.series import load_run
 
-NS_PER_S = 1e9
 
 
 def topic_stats(bag: Path | str) -> Dict[str, dict]:

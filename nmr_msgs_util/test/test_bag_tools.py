@@ -11,10 +11,10 @@ from mcap.reader import make_reader
 from mcap.records import Chunk, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap_ros2.decoder import DecoderFactory
-from rosbags.rosbag2 import Reader
+from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys.stores import ros2_jazzy as j
 
-from nmr_msgs_util.bag_io import TYPESTORE, BagError, BagWriter, read_messages
+from nmr_msgs_util.bag_io import TYPESTORE, BagError, read_messages
 from nmr_msgs_util.errors import NmrError
 from nmr_msgs_util.mcap_bag import RawMessage, SplitBagWriter, iter_raw
 from nmr_msgs_util.metrics import missed_steps, settling_time
@@ -112,7 +112,7 @@ DROPPED = (250, 251, 252)  # ground-truth samples missing: one gap of 4 periods 
 def _synthetic_run(path: Path, namespace: str = '') -> None:
     """Straight reference x = t; the robot is 2 cm to the side until 2 s, then 5 mm, heading 0.1 rad off.
     Commands v = 1, omega alternating +-0.1 (total variation 0.2 per step)."""
-    w = BagWriter(path)
+    w = SplitBagWriter(path)
     for t in ('ground_truth', 'odom', 'reference'):
         w.add_topic(f'{namespace}/{t}', ODOM)
     w.add_topic(f'{namespace}/cmd_vel', TWIST)
@@ -284,10 +284,11 @@ def test_recover_skips_a_corrupt_chunk_and_keeps_the_rest(tmp_path):
 
 def test_recover_a_bag_written_by_rosbags(tmp_path):
     """Bags of the earlier recorder (rosbags' writer, 1 MiB chunks) recover as well."""
-    w = BagWriter(tmp_path / 'old')
-    w.add_topic('/odom', ODOM)
+    w = Writer(tmp_path / 'old', version=9, storage_plugin=StoragePlugin.MCAP)
+    w.open()
+    odom = w.add_connection('/odom', ODOM, typestore=TYPESTORE)
     for i in range(6000):
-        w.write('/odom', i, _odom(i, i, 0, 0))
+        w.write(odom, i, _odom(i, i, 0, 0))
     w.close()
     path = tmp_path / 'old' / 'old.mcap'
     chunks = _chunks(path)

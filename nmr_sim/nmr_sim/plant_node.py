@@ -110,7 +110,6 @@ class PlantNode(Node):
         self._command = ZERO
         self._command_ns: Optional[int] = None  # receive time (real time) of the command in use
         self._steps = 0
-        self.rejected = 0
 
         # Lockstep runs as fast as plant and controller answer, and nothing waits for a slower
         # recorder: a reliable KEEP_LAST writer drops its oldest unacknowledged sample when its
@@ -147,7 +146,6 @@ class PlantNode(Node):
         ok = (math.isfinite(command.v) and math.isfinite(command.omega)
               and abs(command.v) <= self._max_v and abs(command.omega) <= self._max_w)
         if not ok:
-            self.rejected += 1
             self.get_logger().warn(f'rejected cmd_vel v={command.v}, omega={command.omega}: stopping',
                                    throttle_duration_sec=1.0)
         return ok
@@ -252,10 +250,6 @@ class PlantNode(Node):
             # the reference node may have missed this tick while it was being discovered;
             # only /clock is re-sent, so recorded state topics hold each stamp once
             self._clock_pub.publish(Clock(clock=conv.ns_to_stamp(self._sim_ns)))
-
-    @property
-    def steps(self) -> int:
-        return self._steps
 
 
 def _subscriber_counts(entries) -> dict:

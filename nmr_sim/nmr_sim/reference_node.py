@@ -1,8 +1,6 @@
 """``reference_trajectory``: publishes a feasible reference (thin node over nmr_sim.reference)."""
 from __future__ import annotations
 
-import dataclasses
-import math
 from typing import Optional
 
 import numpy as np
@@ -13,7 +11,6 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from rosgraph_msgs.msg import Clock
 
 from nmr_msgs_util import conversions as conv
-from nmr_msgs_util.errors import NmrError
 from nmr_msgs_util.node_main import run_node
 from nmr_msgs_util.ros_params import DataclassParameters, ParameterError, declare
 from nmr_sim.reference import REFERENCES, Limits, Scheduled, make_reference
@@ -97,8 +94,7 @@ class ReferenceNode(Node):
         for x, y, yaw in zip(np.atleast_1d(samples.x), np.atleast_1d(samples.y), np.atleast_1d(samples.yaw)):
             pose = PoseStamped()
             pose.header.frame_id = self._frame
-            odom = conv.make_odometry(0, self._frame, '', x, y, yaw, 0.0, 0.0)
-            pose.pose = odom.pose.pose
+            pose.pose = conv.make_pose(x, y, yaw)
             path.poses.append(pose)
         self._path_pub.publish(path)
 
