@@ -36,7 +36,7 @@ import numpy as np
 
 from nmr_controllers.interface import law_class
 from nmr_msgs_util.types import ReferenceSample
-from nmr_sim.batch import BATCH_LAWS, BatchPlant, batch_law, run_batch
+from nmr_sim.batch import BATCH_LAWS, BatchPlant, batch_law, summarise_batch
 from nmr_sim.batch.plant import NUMERIC as PLANT_FIELDS
 from nmr_sim.plant import params_from_preset
 from nmr_sim.reference import make_reference
@@ -208,8 +208,8 @@ def run_sweep(opts) -> Dict[str, object]:
             law = batch_law(c, n, gains)
         except ValueError as exc:
             raise SweepError(str(exc)) from None
-        run = run_batch(law, plant, reference, duration, opts.dt, progress_bar(c, not opts.quiet))
-        summary = run.summary(settle_time=duration - window, window=window)
+        summary = summarise_batch(law, plant, reference, duration, opts.dt, settle_time=duration - window,
+                                  window=window, progress=progress_bar(c, not opts.quiet))
         for i in range(n):
             row = {'controller': c, **{k: float(points[k][i]) for k in axes}}
             row.update({m: float(summary[m][i]) for m in METRICS})

@@ -3,15 +3,18 @@ import numpy as np
 import pytest
 
 from nmr_controllers.laws.geometric import GeometricGains, GeometricTracker, geometric_law
+from nmr_controllers.laws.hgo_smc import HgoSmcTracker
 from nmr_controllers.laws.kanayama import KanayamaTracker, kanayama_law
+from nmr_controllers.laws.smc_tracker import SmcTracker, SmcTrackerGains
 from nmr_msgs_util.geometry import wrap_angle
 from nmr_msgs_util.types import VelocityCommand
-from nmr_sim.batch import BatchPlant, batch_law, monte_carlo, run_batch, stack_params
+from nmr_sim.batch import BatchPlant, batch_law, monte_carlo, run_batch, stack_params, summarise_batch
 from nmr_sim.core_loop import run_closed_loop
 from nmr_sim.plant import DiffDrivePlant, params_from_preset
 from nmr_sim.reference import make_reference
 
-LAWS = {'geometric_tracker': GeometricTracker, 'kanayama_tracker': KanayamaTracker}
+LAWS = {'geometric_tracker': GeometricTracker, 'kanayama_tracker': KanayamaTracker, 'smc_tracker': SmcTracker,
+        'hgo_smc_tracker': HgoSmcTracker}
 # every first-order feature at once: lag, friction with stiction, deadband, accel and wheel
 # limits ('clip' here, 'scale' in mart_like), slip, odometry errors, wheel noise
 STRESS = dict(inner_loop='first_order', velocity_time_constant=0.05, wheel_inertia=0.05,
@@ -40,6 +43,18 @@ def test_one_robot_agrees_with_the_per_step_core(law, preset, overrides):
     single = run_closed_loop(LAWS[law](), DiffDrivePlant(params, pose, seed=7), reference, 15.0)
     batch = run_batch(batch_law(law, 1), BatchPlant(params, 1, pose, seed=7), reference, 15.0)
     assert_runs_agree(single, batch)
+
+
+def test_published_smc_agrees_and_diverges_as_the_single_law():
+    # eq. (21) as printed with the paper's k = -8: the batch reproduces the scalar run, divergence included
+    params = params_from_preset('ideal')
+    reference = make_reference('circle', {'speed': 1.0, 'yaw_rate': 1.0})
+    gains = dict(variant='as_published', k_1=-8.0, k_2=-8.0)
+    single = run_closed_loop(SmcTracker(SmcTrackerGains(**gains)), DiffDrivePlant(params, (0.05, 0.0, 0.0)),
+                             reference, 5.0)
+    batch = run_batch(batch_law('smc_tracker', 1, gains), BatchPlant(params, 1, (0.05, 0.0, 0.0)), reference, 5.0)
+    assert_runs_agree(single, batch, tol=1e-6 * max(1.0, np.abs(single.x).max()))
+    assert batch.position_error[-1, 0] > 1.0
 
 
 def test_plant_step_agrees_through_stiction_and_reversals():
@@ -72,6 +87,20 @@ def test_many_robots_equal_the_same_robots_run_one_by_one():
         assert_runs_agree(single, many, column=i)
 
 
+@pytest.mark.parametrize('law', sorted(LAWS))
+def test_streamed_summary_equals_the_summary_of_the_kept_run(law):
+    params = params_from_preset('mart_like', max_substep=0.01)
+    reference = make_reference('mart')
+    pose = np.random.default_rng(1).uniform(-0.05, 0.05, (16, 3))
+    kept = run_batch(batch_law(law, 16), BatchPlant(params, 16, pose, seed=3), reference, 8.0)
+    for settle, window in ((2.0, None), (0.0, 1.5)):
+        streamed = summarise_batch(batch_law(law, 16), BatchPlant(params, 16, pose, seed=3), reference, 8.0,
+                                   settle_time=settle, window=window)
+        for name, value in kept.summary(settle, window).items():
+            assert np.allclose(streamed[name], value, rtol=1e-12, atol=1e-15), name
+    assert kept.summary(2.0)['max_error_m'].min() > 0.0
+
+
 def test_per_robot_references_broadcast():
     # one circle per robot, as the sweep uses: (T+1, N) reference arrays
     t = np.arange(1001) * 0.01
@@ -102,7 +131,8 @@ def test_same_seed_same_result_other_seed_differs():
 def test_monte_carlo_is_reproducible_and_reports_distributions():
     kwargs = dict(runs=20, duration=6.0, seed=5)
     r1, r2 = monte_carlo(**kwargs), monte_carlo(**kwargs)
-    for name in ('geometric_tracker', 'kanayama_tracker'):
+    assert sorted(r1['controllers']) == sorted(LAWS)
+    for name in LAWS:
         d1, d2 = r1['controllers'][name], r2['controllers'][name]
         assert d1['max_error_m'] == d2['max_error_m']
         q = d1['max_error_m']
@@ -128,6 +158,11 @@ def test_bad_input_is_rejected():
     with pytest.raises(ValueError, match='deadband_linear'):
         stack_params(params_from_preset('ideal'), 2, deadband_linear=[-1.0, 0.0])
     with pytest.raises(ValueError, match='no batch form'):
-        batch_law('smc_tracker', 2)
+        batch_law('smc_stabilizer', 2)
+    # the law's own cross-field rule, per robot: 'corrected' needs k_1, k_2 > 0
+    with pytest.raises(ValueError, match='corrected'):
+        batch_law('smc_tracker', 3, {'k_1': [8.0, -1.0, 8.0]})
+    with pytest.raises(ValueError, match='epsilon'):
+        batch_law('hgo_smc_tracker', 2, {'epsilon': [0.1, 0.0]})
     with pytest.raises(ValueError, match='k_x'):
         batch_law('geometric_tracker', 2, {'k_x': [1.0, 2.0, 3.0]})

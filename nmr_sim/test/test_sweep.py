@@ -41,7 +41,7 @@ def test_random_sampling_is_seeded(tmp_path):
 @pytest.mark.parametrize('args, message', [
     (['--vary', 'v_ref=abc'], 'not a number'),
     (['--vary', 'nonsense=1,2'], 'unknown axis'),
-    (['--controllers', 'smc_tracker'], 'no batch form'),
+    (['--controllers', 'smc_stabilizer'], 'no batch form'),
     (['--preset', 'harsh'], "supports 'first_order' only"),
     (['--vary', 'v_ref=0:1'], 'needs --random'),
     (['--dt', '-1'], '--dt must be > 0'),

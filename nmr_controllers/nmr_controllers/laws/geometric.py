@@ -40,12 +40,12 @@ Interpretations (the OCR of seed 001 is partly garbled):
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from nmr_controllers.interface import register
+from nmr_controllers.laws.elementwise import elementwise
 from nmr_msgs_util.gains import gain, validate
 from nmr_msgs_util.geometry import robot_frame_error
 from nmr_msgs_util.types import ControllerOutput, ReferenceSample, RobotState, VelocityCommand
@@ -64,22 +64,8 @@ class GeometricGains:
         validate(self)
 
 
-def _sign_scalar(value: float) -> float:
-    return 1.0 if value > 0.0 else (-1.0 if value < 0.0 else 0.0)
-
-
-def _elementary(*values):
-    """(cos, sin, sign) for the inputs: ``math`` for plain floats (fast), numpy otherwise.
-
-    Both give sign(0) = 0. Keeps one law body for a single robot and a batch.
-    """
-    if all(isinstance(v, (float, int)) for v in values):
-        return math.cos, math.sin, _sign_scalar
-    return np.cos, np.sin, np.sign
-
-
 def geometric_law(along_track, lateral, heading, omega, v_ref, omega_ref, integral,
-                  k_x, k_z, alpha, k_i):
+                  k_x, k_z, alpha, k_i, cos_heading=None, sin_heading=None):
     """Eq. (12a,b) on floats or equally shaped (broadcastable) numpy arrays.
 
     Inputs: the p - p_ref robot-frame error (m, m, rad), the measured yaw rate
@@ -87,16 +73,20 @@ def geometric_law(along_track, lateral, heading, omega, v_ref, omega_ref, integr
     int dx^v dt (m s) and the gains. Returns ``(v_d, omega_d, dz^v)``: floats
     for scalar input, arrays otherwise. The one implementation of the law,
     used by ``GeometricTracker.compute`` and the batch simulator.
+    ``cos_heading``, ``sin_heading``: cos and sin of ``heading`` if the caller
+    has them already (the batch plant carries them).
     """
-    cos, sin, sign = _elementary(heading, v_ref)
-    direction = sign(v_ref)
+    f = elementwise(heading, v_ref)
+    if cos_heading is None:
+        cos_heading, sin_heading = f.cos(heading), f.sin(heading)
+    direction = f.sign(v_ref)
     heading_measure = heading + alpha * lateral * direction
     dv = (-k_x * along_track
-          - (1.0 - cos(heading)) * v_ref
+          - (1.0 - cos_heading) * v_ref
           - omega * lateral
           - k_i * integral)
     domega = (-k_z * heading_measure
-              - alpha * sin(heading) * abs(v_ref)
+              - alpha * sin_heading * abs(v_ref)
               + alpha * omega * along_track * direction)
     v_d = v_ref + dv
     omega_d = omega_ref + domega

@@ -61,6 +61,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from nmr_controllers.interface import MemorylessLaw, register
+from nmr_controllers.laws.elementwise import elementwise
 from nmr_msgs_util.gains import gain, validate
 from nmr_msgs_util.geometry import robot_frame_error
 from nmr_msgs_util.types import ControllerOutput, ReferenceSample, RobotState, VelocityCommand
@@ -83,18 +84,23 @@ def lyapunov(error, k_y: float) -> float:
     return 0.5 * (error.along_track ** 2 + error.lateral ** 2) + (1.0 - math.cos(error.heading)) / k_y
 
 
-def kanayama_law(along_track, lateral, heading, v_ref, omega_ref, k_x, k_y, k_theta):
+def kanayama_law(along_track, lateral, heading, v_ref, omega_ref, k_x, k_y, k_theta,
+                 cos_heading=None, sin_heading=None):
     """Kanayama's law on floats or broadcastable numpy arrays.
 
     Inputs: the shared p - p_ref robot-frame error (m, m, rad), v_ref (m/s),
     omega_ref (rad/s) and the gains; returns ``(v, omega)`` (floats for scalar
     input). The one implementation, used by ``KanayamaTracker.compute`` and
-    the batch simulator.
+    the batch simulator. ``cos_heading``, ``sin_heading``: cos and sin of
+    ``heading`` if the caller has them already (the batch plant carries them).
     """
-    e_x, e_y, e_theta = -along_track, -lateral, -heading
-    cos, sin = (math.cos, math.sin) if isinstance(e_theta, (float, int)) else (np.cos, np.sin)
-    v = v_ref * cos(e_theta) + k_x * e_x
-    omega = omega_ref + v_ref * (k_y * e_y + k_theta * sin(e_theta))
+    if cos_heading is None:
+        f = elementwise(heading)
+        cos_heading, sin_heading = f.cos(heading), f.sin(heading)
+    e_x, e_y = -along_track, -lateral
+    # Kanayama's e_theta = -heading: cos e_theta = cos heading, sin e_theta = -sin heading
+    v = v_ref * cos_heading + k_x * e_x
+    omega = omega_ref + v_ref * (k_y * e_y - k_theta * sin_heading)
     if np.ndim(v) == 0 and np.ndim(omega) == 0:
         return float(v), float(omega)
     return v, omega

@@ -78,18 +78,13 @@ The reported ``TrackingError`` is always the shared p - p_ref robot-frame one.
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from nmr_controllers.interface import MemorylessLaw, register
+from nmr_controllers.laws.elementwise import elementwise
 from nmr_msgs_util.gains import choice, gain, validate
 from nmr_msgs_util.geometry import robot_frame_error
 from nmr_msgs_util.types import ControllerOutput, ReferenceSample, RobotState, VelocityCommand
-
-
-def sat(value: float) -> float:
-    """Unit saturation: value clipped to [-1, 1]."""
-    return max(-1.0, min(1.0, value))
 
 
 @dataclass(frozen=True)
@@ -113,23 +108,31 @@ class SmcTrackerGains:
 PAPER_GAINS = SmcTrackerGains(variant='as_published', k_1=-8.0, k_2=-8.0)
 
 
-def corrected_law(error, reference: ReferenceSample, k_1: float, k_2: float,
-                  boundary_layer: float, min_denominator: float):
-    """The 'corrected' law on a p - p_ref robot-frame error; returns (v, omega, diagnostics)."""
+def corrected_law(error, reference, k_1, k_2, boundary_layer, min_denominator,
+                  cos_heading=None, sin_heading=None):
+    """The 'corrected' law on a p - p_ref robot-frame error; returns (v, omega, diagnostics).
+
+    ``error`` has ``along_track, lateral, heading``, ``reference`` has ``v,
+    omega, v_dot``: floats (one robot) or (N,) arrays (the batch simulator),
+    gains alike. ``cos_heading``, ``sin_heading``: cos and sin of the heading
+    error if the caller has them already.
+    """
     e_x, e_y, e_theta = error.along_track, error.lateral, error.heading
     v_r = reference.v
+    f = elementwise(e_x, e_theta, v_r)
+    if cos_heading is None:
+        cos_heading, sin_heading = f.cos(e_theta), f.sin(e_theta)
     d = 1.0 + (v_r * e_y) ** 2
     sigma_1 = e_x
-    sigma_2 = e_theta + math.atan(v_r * e_y)
+    sigma_2 = e_theta + f.atan(v_r * e_y)
     denominator = 1.0 - v_r * e_x / d
     clamped = abs(denominator) < min_denominator
-    if clamped:
-        denominator = math.copysign(min_denominator, denominator)
-    omega = (reference.omega - (reference.v_dot * e_y + v_r ** 2 * math.sin(e_theta)) / d
-             - k_2 * sat(sigma_2 / boundary_layer)) / denominator
-    v = v_r * math.cos(e_theta) - omega * e_y - k_1 * sat(sigma_1 / boundary_layer)
+    denominator = f.select(clamped, f.copysign(min_denominator, denominator), denominator)
+    omega = (reference.omega - (reference.v_dot * e_y + v_r ** 2 * sin_heading) / d
+             - k_2 * f.sat(sigma_2 / boundary_layer)) / denominator
+    v = v_r * cos_heading - omega * e_y - k_1 * f.sat(sigma_1 / boundary_layer)
     return v, omega, {'sigma_1': sigma_1, 'sigma_2': sigma_2, 'denominator': denominator,
-                      'denominator_clamped': float(clamped)}
+                      'denominator_clamped': clamped * 1.0}
 
 
 def published_law(error, reference: ReferenceSample, k_1: float, k_2: float, boundary_layer: float):
@@ -138,10 +141,11 @@ def published_law(error, reference: ReferenceSample, k_1: float, k_2: float, bou
     v_r = reference.v
     d = 1.0 + (v_r * e_y) ** 2
     sigma_1 = e_x
-    sigma_2 = e_theta + math.atan(v_r * e_y)
-    omega = (reference.omega + reference.v_dot * e_y / d + v_r * math.sin(e_theta) / d
-             + k_2 * sat(sigma_2 / boundary_layer))
-    v = e_y * omega + v_r * math.cos(e_theta) + k_1 * sat(sigma_1 / boundary_layer)
+    f = elementwise(e_theta)
+    sigma_2 = e_theta + f.atan(v_r * e_y)
+    omega = (reference.omega + reference.v_dot * e_y / d + v_r * f.sin(e_theta) / d
+             + k_2 * f.sat(sigma_2 / boundary_layer))
+    v = e_y * omega + v_r * f.cos(e_theta) + k_1 * f.sat(sigma_1 / boundary_layer)
     return v, omega, {'sigma_1': sigma_1, 'sigma_2': sigma_2}
 
 

@@ -1,14 +1,14 @@
 """Batch simulation: N robots x T steps in numpy, no per-robot Python loop (no rclpy).
 
 ``BatchPlant`` (the 'first_order' DiffDrivePlant, per-robot parameter
-arrays), ``batch_law`` (geometric tracker and Kanayama on arrays, sharing the
-laws' own math), ``run_batch`` (the closed loop), ``monte_carlo`` (randomised
-robustness runs, distributions per controller).
+arrays), ``batch_law`` (geometric tracker, Kanayama, SMC and HGO-SMC on
+arrays, sharing the laws' own math), ``run_batch`` / ``summarise_batch`` (the closed loop),
+``monte_carlo`` (randomised robustness runs, distributions per controller).
 """
-from .laws import BATCH_LAWS, batch_law
-from .loop import BatchRun, run_batch
+from .loop import BatchRun, run_batch, summarise_batch
 from .montecarlo import PERTURBATIONS, monte_carlo
 from .plant import BatchPlant, stack_params
+from .registry import BATCH_LAWS, batch_law
 
-__all__ = ['BatchPlant', 'stack_params', 'batch_law', 'BATCH_LAWS', 'run_batch', 'BatchRun',
+__all__ = ['BatchPlant', 'stack_params', 'batch_law', 'BATCH_LAWS', 'run_batch', 'summarise_batch', 'BatchRun',
            'monte_carlo', 'PERTURBATIONS']

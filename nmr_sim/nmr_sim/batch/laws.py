@@ -1,59 +1,105 @@
-"""Control laws over N robots at once, built on the laws' own numpy functions.
+"""Control laws over N robots at once, built on the laws' own functions.
 
 ``batch_law(name, n, gains)`` returns an object with ``reset()`` and
-``compute(t, x, y, yaw, omega, ref) -> (v_d, omega_d)`` on (N,) arrays, where
-``ref`` is ``(x, y, yaw, v, omega)`` of the reference at t (scalars or (N,)).
-The math is the one function each law module exports
-(``geometric_law``, ``kanayama_law``), shared with the scalar ``compute``;
-only the law's memory (the geometric tracker's along-track integral) lives
-here. Gains are scalars or per-robot (N,) arrays, range-checked against the
-gain dataclass' limits.
+``compute(t, odometry, reference) -> (v_d, omega_d)`` on (N,) arrays, where
+``odometry`` is the plant's ``Odometry`` (``measure_pose()`` for a law whose
+``measurement`` is 'pose', as in the nodes) and ``reference`` a
+``ReferenceStep`` (fields scalars or (N,)). The math is the one function
+each law module exports (``geometric_law``, ``kanayama_law``,
+``corrected_law`` / ``published_law``), shared with the scalar ``compute``;
+only a law's memory (the geometric tracker's along-track integral, the HGO's
+observer in ``hgo.py``) lives here.
 
-Only the geometric tracker and Kanayama have a batch form: the SMC and HGO
-laws stay scalar (their modules are not refactored; their state machines,
-clamps and observers would need their own vectorised versions).
+Gains are scalars or per-robot (N,) arrays (a string choice such as the SMC
+``variant`` is one value for the batch). They are validated by the law's own
+gain dataclass, once per distinct combination, so every range and
+cross-field rule of the single-robot law applies.
+
+Trigonometry: the heading error's cos and sin come from the plant's carried
+(cos, sin) of the odometry yaw and the reference's, by the angle-difference
+identities (``frame_error``), so the memoryless laws make no trigonometric
+call (the SMC's atan excepted).
 """
 from __future__ import annotations
 
 import dataclasses
-import math
-from typing import Dict, Mapping, Optional
+from typing import Dict, Mapping, NamedTuple, Optional
 
 import numpy as np
 
 from nmr_controllers.laws.geometric import GeometricGains, geometric_law
 from nmr_controllers.laws.kanayama import KanayamaGains, kanayama_law
+from nmr_controllers.laws.smc_tracker import SmcTrackerGains, corrected_law, published_law
 
 from .plant import wrap
 
-TWO_PI = 2.0 * math.pi
+
+class ReferenceStep(NamedTuple):
+    """The reference at one step: pose (m, m, rad), cos/sin of its yaw, v (m/s),
+    omega (rad/s), dv/dt (m/s^2); scalars (one path) or (N,) arrays."""
+
+    x: object
+    y: object
+    yaw: object
+    cos_yaw: object
+    sin_yaw: object
+    v: object
+    omega: object
+    v_dot: object
 
 
-def _gain_arrays(gains_cls, n: int, gains: Optional[Mapping[str, object]]) -> Dict[str, np.ndarray]:
+class FrameError(NamedTuple):
+    """p - p_ref in the robot frame (as ``robot_frame_error``) plus cos/sin of the heading error."""
+
+    along_track: np.ndarray
+    lateral: np.ndarray
+    heading: np.ndarray
+    cos_heading: np.ndarray
+    sin_heading: np.ndarray
+
+
+def frame_error(x, y, yaw, ref_x, ref_y, ref_yaw, cos_yaw=None, sin_yaw=None,
+                ref_cos=None, ref_sin=None) -> FrameError:
+    """Robot-frame error of arrays; cos/sin of yaw and ref_yaw are computed when not given."""
+    if cos_yaw is None:
+        cos_yaw, sin_yaw = np.cos(yaw), np.sin(yaw)
+    if ref_cos is None:
+        ref_cos, ref_sin = np.cos(ref_yaw), np.sin(ref_yaw)
+    dx = x - ref_x
+    dy = y - ref_y
+    return FrameError(cos_yaw * dx + sin_yaw * dy, cos_yaw * dy - sin_yaw * dx, wrap(yaw - ref_yaw),
+                      cos_yaw * ref_cos + sin_yaw * ref_sin, sin_yaw * ref_cos - cos_yaw * ref_sin)
+
+
+def odometry_error(odometry, reference: ReferenceStep) -> FrameError:
+    return frame_error(odometry.x, odometry.y, odometry.yaw, reference.x, reference.y, reference.yaw,
+                       odometry.cos_yaw, odometry.sin_yaw, reference.cos_yaw, reference.sin_yaw)
+
+
+def gain_arrays(gains_cls, n: int, gains: Optional[Mapping[str, object]]) -> Dict[str, object]:
+    """Gains as floats or (N,) arrays (choices as their one string), validated by ``gains_cls``."""
     gains = dict(gains or {})
     fields = {f.name: f for f in dataclasses.fields(gains_cls)}
     unknown = sorted(set(gains) - set(fields))
     if unknown:
         raise ValueError(f'unknown gain(s) {unknown} for {gains_cls.__name__}; known: {sorted(fields)}')
     defaults = gains_cls()
-    out = {}
+    out: Dict[str, object] = {}
     for name, f in fields.items():
-        value = np.asarray(gains.get(name, getattr(defaults, name)), dtype=float)
+        value = gains.get(name, getattr(defaults, name))
+        if 'options' in f.metadata:
+            out[name] = value
+            continue
+        value = np.asarray(value, dtype=float)
         if value.ndim > 1 or (value.ndim == 1 and len(value) != n):
             raise ValueError(f'gain {name} must be a scalar or have {n} values')
-        low, high = f.metadata['low'], f.metadata['high']
-        if not np.all(np.isfinite(value)) or value.min() < low or value.max() > high:
-            raise ValueError(f'gain {name} must lie in [{low}, {high}]')
         out[name] = value if value.ndim else float(value)
+    numeric = [name for name in out if not isinstance(out[name], str)]
+    rows = np.column_stack([np.broadcast_to(out[name], (n,)) for name in numeric])
+    for row in np.unique(rows, axis=0):
+        gains_cls(**{name: float(v) for name, v in zip(numeric, row)},
+                  **{name: out[name] for name in out if name not in numeric})
     return out
-
-
-def frame_error(x, y, yaw, ref_x, ref_y, ref_yaw):
-    """p - p_ref in the robot frame (as ``nmr_msgs_util.geometry.robot_frame_error``), arrays."""
-    dx = x - ref_x
-    dy = y - ref_y
-    c, s = np.cos(yaw), np.sin(yaw)
-    return c * dx + s * dy, -s * dx + c * dy, wrap(yaw - ref_yaw)
 
 
 class BatchGeometric:
@@ -61,21 +107,22 @@ class BatchGeometric:
 
     def __init__(self, n: int, gains: Optional[Mapping[str, object]] = None):
         self.n = n
-        self.gains = _gain_arrays(GeometricGains, n, gains)
+        self.gains = gain_arrays(GeometricGains, n, gains)
         self.reset()
 
     def reset(self) -> None:
         self._integral = np.zeros(self.n)
         self._last_t: Optional[float] = None
 
-    def compute(self, t, x, y, yaw, omega, ref):
+    def compute(self, t, odometry, reference: ReferenceStep):
         g = self.gains
-        along, lateral, heading = frame_error(x, y, yaw, ref[0], ref[1], ref[2])
+        e = odometry_error(odometry, reference)
         if self._last_t is not None and t > self._last_t:
-            self._integral = self._integral + along * (t - self._last_t)
+            self._integral = self._integral + e.along_track * (t - self._last_t)
         self._last_t = t
-        v_d, omega_d, _ = geometric_law(along, lateral, heading, omega, ref[3], ref[4], self._integral,
-                                        g['k_x'], g['k_z'], g['alpha'], g['k_i'])
+        v_d, omega_d, _ = geometric_law(e.along_track, e.lateral, e.heading, odometry.omega, reference.v,
+                                        reference.omega, self._integral, g['k_x'], g['k_z'], g['alpha'],
+                                        g['k_i'], e.cos_heading, e.sin_heading)
         return v_d, omega_d
 
 
@@ -84,22 +131,34 @@ class BatchKanayama:
 
     def __init__(self, n: int, gains: Optional[Mapping[str, object]] = None):
         self.n = n
-        self.gains = _gain_arrays(KanayamaGains, n, gains)
+        self.gains = gain_arrays(KanayamaGains, n, gains)
 
     def reset(self) -> None:
         pass
 
-    def compute(self, t, x, y, yaw, omega, ref):
+    def compute(self, t, odometry, reference: ReferenceStep):
         g = self.gains
-        along, lateral, heading = frame_error(x, y, yaw, ref[0], ref[1], ref[2])
-        return kanayama_law(along, lateral, heading, ref[3], ref[4], g['k_x'], g['k_y'], g['k_theta'])
+        e = odometry_error(odometry, reference)
+        return kanayama_law(e.along_track, e.lateral, e.heading, reference.v, reference.omega,
+                            g['k_x'], g['k_y'], g['k_theta'], e.cos_heading, e.sin_heading)
 
 
-BATCH_LAWS = {'geometric_tracker': BatchGeometric, 'kanayama_tracker': BatchKanayama}
+class BatchSmc:
+    name = 'smc_tracker'
 
+    def __init__(self, n: int, gains: Optional[Mapping[str, object]] = None):
+        self.n = n
+        self.gains = gain_arrays(SmcTrackerGains, n, gains)
 
-def batch_law(name: str, n: int, gains: Optional[Mapping[str, object]] = None):
-    """The batch form of law ``name`` for ``n`` robots; ValueError for a law without one."""
-    if name not in BATCH_LAWS:
-        raise ValueError(f'law {name!r} has no batch form; batch laws: {sorted(BATCH_LAWS)}')
-    return BATCH_LAWS[name](n, gains)
+    def reset(self) -> None:
+        pass
+
+    def compute(self, t, odometry, reference: ReferenceStep):
+        g = self.gains
+        e = odometry_error(odometry, reference)
+        if g['variant'] == 'corrected':
+            v, omega, _ = corrected_law(e, reference, g['k_1'], g['k_2'], g['boundary_layer'],
+                                        g['min_denominator'], e.cos_heading, e.sin_heading)
+        else:
+            v, omega, _ = published_law(e, reference, g['k_1'], g['k_2'], g['boundary_layer'])
+        return v, omega

@@ -1,8 +1,10 @@
 """The closed loop of N robots over T steps: one numpy call chain per step.
 
 Exactly ``nmr_sim.core_loop.run_closed_loop`` for every robot at once: at
-t_k = k dt each law sees its plant's odometry (pose and yaw rate) and the
-reference of t_k; each plant integrates its command over [t_k, t_k + dt].
+t_k = k dt each law sees its plant's odometry (pose and yaw rate; the pose
+sensor for a law whose ``measurement`` is 'pose') and the reference of t_k;
+each plant integrates its command over [t_k, t_k + dt]. ``run_batch`` keeps
+every step, ``summarise_batch`` only the per-robot figures.
 The reference is one ``Reference`` (all robots on the same path) or a
 ``ReferenceSample`` whose fields have shape (T+1,) or (T+1, N) (one path per
 robot, e.g. a sweep over v_ref).
@@ -17,7 +19,7 @@ import numpy as np
 from nmr_msgs_util.types import ReferenceSample
 from nmr_sim.reference import Reference
 
-from .laws import frame_error
+from .laws import FrameError, ReferenceStep, frame_error
 from .plant import BatchPlant
 
 CENTIMETRE = 0.01
@@ -43,7 +45,7 @@ class BatchRun:
 
     @property
     def position_error(self) -> np.ndarray:
-        return np.hypot(self.along_track, self.lateral)
+        return np.sqrt(self.along_track ** 2 + self.lateral ** 2)   # np.hypot is 3x slower
 
     def summary(self, settle_time: float = 0.0, window: float | None = None) -> Dict[str, np.ndarray]:
         """Per-robot (N,) figures: max/RMS position error after ``settle_time``,
@@ -62,39 +64,108 @@ class BatchRun:
         }
 
 
+class _Loop:
+    """The shared closed loop: reference arrays (with cos/sin of yaw), then one step per call."""
+
+    def __init__(self, law, plant: BatchPlant, reference, duration: float, dt: float):
+        n = int(round(duration / dt))
+        self.n, self.dt = n, dt
+        self.t = np.arange(n + 1) * dt
+        if isinstance(reference, Reference):
+            ref = reference.sample(self.t)
+        elif isinstance(reference, ReferenceSample):
+            ref = reference
+        else:
+            raise TypeError('reference must be a Reference or a vectorised ReferenceSample')
+        fields = [np.asarray(getattr(ref, name), dtype=float) for name in ('x', 'y', 'yaw', 'v', 'omega', 'v_dot')]
+        fields = [np.broadcast_to(a, (n + 1,)) if a.ndim == 0 else a for a in fields]
+        for a in fields:
+            if a.shape[0] != n + 1 or a.ndim > 2 or (a.ndim == 2 and a.shape[1] != plant.n):
+                raise ValueError(f'reference arrays must have shape ({n + 1},) or ({n + 1}, {plant.n}), '
+                                 f'got {a.shape}')
+        self.rx, self.ry, self.ryaw, self.rv, self.rw, self.rv_dot = fields
+        self.rcos, self.rsin = np.cos(self.ryaw), np.sin(self.ryaw)
+        self.law, self.plant = law, plant
+        law.reset()
+        self._measure = plant.measure_pose if getattr(law, 'measurement', 'odom') == 'pose' else plant.odometry
+
+    def step(self, k: int):
+        """Command of step k from the law, then the plant over [t_k, t_k + dt]; returns it."""
+        v_d, omega_d = self.law.compute(float(self.t[k]), self._measure(), ReferenceStep(
+            self.rx[k], self.ry[k], self.ryaw[k], self.rcos[k], self.rsin[k], self.rv[k], self.rw[k],
+            self.rv_dot[k]))
+        self.plant.step(v_d, omega_d, self.dt)
+        return v_d, omega_d
+
+    def truth_error(self, k: int) -> FrameError:
+        """Ground truth against the reference at step k (robot frame), for every robot."""
+        p = self.plant
+        c, s = p.heading_trig()
+        return frame_error(p.x, p.y, p.yaw, self.rx[k], self.ry[k], self.ryaw[k], c, s, self.rcos[k], self.rsin[k])
+
+
 def run_batch(law, plant: BatchPlant, reference, duration: float, dt: float = 0.01,
               progress: Optional[Callable[[int, int], None]] = None) -> BatchRun:
-    """Run ``law`` (a ``batch_law``) against ``plant`` for ``duration`` s in steps of ``dt``.
+    """Run ``law`` (a ``batch_law``) against ``plant`` for ``duration`` s in steps of ``dt``,
+    keeping every step (memory: 9 (T+1, N) float arrays; ``summarise_batch`` keeps none).
 
     ``progress(k, n)`` is called every 100 steps and at the end (for a progress bar).
     """
-    n = int(round(duration / dt))
-    t = np.arange(n + 1) * dt
-    if isinstance(reference, Reference):
-        ref = reference.sample(t)
-    elif isinstance(reference, ReferenceSample):
-        ref = reference
-    else:
-        raise TypeError('reference must be a Reference or a vectorised ReferenceSample')
-    fields = [np.asarray(getattr(ref, name), dtype=float) for name in ('x', 'y', 'yaw', 'v', 'omega')]
-    for a in fields:
-        if a.shape[0] != n + 1 or a.ndim > 2 or (a.ndim == 2 and a.shape[1] != plant.n):
-            raise ValueError(f'reference arrays must have shape ({n + 1},) or ({n + 1}, {plant.n}), got {a.shape}')
-    rx, ry, ryaw, rv, rw = fields
-    N = plant.n
+    loop = _Loop(law, plant, reference, duration, dt)
+    n, N = loop.n, plant.n
     xs, ys, yaws = np.empty((n + 1, N)), np.empty((n + 1, N)), np.empty((n + 1, N))
+    cos_yaw, sin_yaw = np.empty((n + 1, N)), np.empty((n + 1, N))   # the plant's, for the errors
     cv, cw = np.empty((n, N)), np.empty((n, N))
-    law.reset()
     for k in range(n + 1):
         xs[k], ys[k], yaws[k] = plant.x, plant.y, plant.yaw
+        cos_yaw[k], sin_yaw[k] = plant.heading_trig()
         if progress is not None and (k % 100 == 0 or k == n):
             progress(k, n)
-        if k == n:
-            break
-        v_d, omega_d = law.compute(float(t[k]), plant.odom_x, plant.odom_y, plant.odom_yaw, plant.odom_omega,
-                                   (rx[k], ry[k], ryaw[k], rv[k], rw[k]))
-        cv[k], cw[k] = v_d, omega_d
-        plant.step(v_d, omega_d, dt)
+        if k < n:
+            cv[k], cw[k] = loop.step(k)
     col = (lambda a: a if a.ndim == 2 else a[:, None])
-    along, lateral, heading = frame_error(xs, ys, yaws, col(rx), col(ry), col(ryaw))
-    return BatchRun(t, xs, ys, yaws, cv, cw, along, lateral, heading)
+    e = frame_error(xs, ys, yaws, col(loop.rx), col(loop.ry), col(loop.ryaw), cos_yaw, sin_yaw,
+                    col(loop.rcos), col(loop.rsin))
+    return BatchRun(loop.t, xs, ys, yaws, cv, cw, e.along_track, e.lateral, e.heading)
+
+
+def summarise_batch(law, plant: BatchPlant, reference, duration: float, dt: float = 0.01,
+                    settle_time: float = 0.0, window: float | None = None,
+                    progress: Optional[Callable[[int, int], None]] = None) -> Dict[str, np.ndarray]:
+    """``run_batch(...).summary(settle_time, window)`` accumulated step by step: the same
+    per-robot figures in O(N) memory (a 10,000-robot, 3,000-step run would need 2 GB of history)."""
+    loop = _Loop(law, plant, reference, duration, dt)
+    n, N = loop.n, plant.n
+    t = loop.t
+    steady_from = t[0] + settle_time
+    last_from = steady_from if window is None else t[-1] - window
+    peak, square, below = np.zeros(N), np.zeros(N), np.zeros(N)
+    along, lateral, position = np.zeros(N), np.zeros(N), np.zeros(N)
+    steady_steps = last_steps = 0
+    for k in range(n + 1):
+        e = loop.truth_error(k)
+        error = np.sqrt(e.along_track ** 2 + e.lateral ** 2)
+        below += error < CENTIMETRE
+        if t[k] >= steady_from:
+            np.maximum(peak, error, out=peak)
+            square += error * error
+            steady_steps += 1
+        if t[k] >= last_from:
+            along += e.along_track
+            lateral += e.lateral
+            position += error
+            last_steps += 1
+        if progress is not None and (k % 100 == 0 or k == n):
+            progress(k, n)
+        if k < n:
+            loop.step(k)
+    if steady_steps == 0 or last_steps == 0:
+        raise ValueError(f'settle_time {settle_time} s / window {window} s leave no step of a {duration} s run')
+    return {
+        'max_error_m': peak,
+        'rms_error_m': np.sqrt(square / steady_steps),
+        'share_below_1cm': below / (n + 1),
+        'steady_along_track_m': along / last_steps,
+        'steady_lateral_m': lateral / last_steps,
+        'steady_position_error_m': position / last_steps,
+    }

@@ -16,8 +16,8 @@ import numpy as np
 from nmr_sim.plant import params_from_preset
 from nmr_sim.reference import make_reference
 
-from .laws import batch_law
-from .loop import run_batch
+from .registry import batch_law
+from .loop import summarise_batch
 from .plant import BatchPlant
 
 PERTURBATIONS: Dict[str, tuple] = {
@@ -30,6 +30,8 @@ PERTURBATIONS: Dict[str, tuple] = {
 }
 INITIAL_ERROR = (0.05, 0.05, 0.05)          # m, m, rad
 PERCENTILES = (5, 50, 95, 99)
+#: every tracker with a batch form (the stabiliser drives to a set-point, not along the path)
+CONTROLLERS = ('geometric_tracker', 'kanayama_tracker', 'smc_tracker', 'hgo_smc_tracker')
 
 
 def draw_perturbations(runs: int, seed: int, perturbations: Mapping[str, tuple] = PERTURBATIONS,
@@ -41,7 +43,7 @@ def draw_perturbations(runs: int, seed: int, perturbations: Mapping[str, tuple] 
     return draws, offsets
 
 
-def monte_carlo(runs: int = 1000, controllers: Sequence[str] = ('geometric_tracker', 'kanayama_tracker'),
+def monte_carlo(runs: int = 1000, controllers: Sequence[str] = CONTROLLERS,
                 reference: str = 'mart', reference_params: Optional[dict] = None, preset: str = 'mart_like',
                 duration: Optional[float] = None, dt: float = 0.01, max_substep: Optional[float] = None,
                 seed: int = 0, settle_time: float = 5.0,
@@ -72,12 +74,11 @@ def monte_carlo(runs: int = 1000, controllers: Sequence[str] = ('geometric_track
         started = time.perf_counter()
         plant = BatchPlant(params, runs, pose, seed=seed, **draws)
         law = batch_law(name, runs, (gains or {}).get(name))
-        run = run_batch(law, plant, ref, duration, dt)
+        s = summarise_batch(law, plant, ref, duration, dt, settle_time)
         wall = time.perf_counter() - started
-        s = run.summary(settle_time)
         out['controllers'][name] = {
             'wall_s': wall,
-            'robot_steps_per_s': runs * (len(run.t) - 1) / wall,
+            'robot_steps_per_s': runs * round(duration / dt) / wall,
             'max_error_m': {f'p{q}': float(np.percentile(s['max_error_m'], q)) for q in PERCENTILES},
             'share_below_1cm': {f'p{q}': float(np.percentile(s['share_below_1cm'], q)) for q in PERCENTILES},
             'mean_share_below_1cm': float(s['share_below_1cm'].mean()),

@@ -16,21 +16,22 @@ structure): ``inner_loop`` (must be 'first_order'), ``wheel_limit_mode`` and
 ``max_substep``. ``tau = 0`` (ideal loop) and ``tau > 0`` may be mixed.
 
 State arrays (all shape (N,), SI units): ``x, y, yaw`` (truth), ``odom_x,
-odom_y, odom_yaw`` and, as properties, ``v, omega, odom_v, odom_omega``
-(from the measured wheel speeds = loop speed + disturbance).
+odom_y, odom_yaw`` (views of the live state: copy to keep) and, as
+properties, ``v, omega, odom_v, odom_omega`` (from the measured wheel speeds
+= loop speed + disturbance); ``odometry()`` is what a controller reads.
 
 Randomness: one ``numpy.random.Generator`` for the process noise of all
 robots, seeded like the single plant's (``SeedSequence(seed).spawn(2)[0]``)
 and drawn as ``standard_normal((N, 2))`` per substep while any robot has
 noise. For N = 1 this is the single plant's stream, so a single robot agrees
-with ``DiffDrivePlant`` even with noise. Pose measurement noise
-(``measure_pose``) is not modelled: the batch laws use odometry.
+with ``DiffDrivePlant`` even with noise; ``measure_pose`` (the pose sensor
+of output-feedback laws) draws from the second stream, as the single plant.
 """
 from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Dict, Sequence, Union
+from typing import Dict, NamedTuple, Sequence, Union
 
 import numpy as np
 
@@ -40,6 +41,19 @@ TWO_PI = 2.0 * math.pi
 SHARED = ('inner_loop', 'wheel_limit_mode', 'max_substep')
 NUMERIC = tuple(f.name for f in dataclasses.fields(PlantParams)
                 if f.name not in SHARED and f.type in ('float', float))
+
+
+class Odometry(NamedTuple):
+    """What a batch controller reads per step: odometry pose (m, m, rad), the heading's
+    cos and sin (carried by the plant, so the law needs no trigonometric call) and the
+    yaw rate (rad/s); each of shape (N,)."""
+
+    x: np.ndarray
+    y: np.ndarray
+    yaw: np.ndarray
+    cos_yaw: np.ndarray
+    sin_yaw: np.ndarray
+    omega: np.ndarray
 
 
 def stack_params(params: Union[PlantParams, Sequence[PlantParams]], n: int | None = None,
@@ -105,20 +119,22 @@ def _linear_ode(w0, alpha, a, h):
     return w0 * decay + alpha * phi1, w0 * phi1 + alpha * phi2
 
 
-def unicycle_step(x, y, yaw, v, omega, h):
-    """Exact arc (chord form), as ``nmr_msgs_util.geometry.unicycle_step_scalar``, on arrays."""
-    dtheta = omega * h
-    half = 0.5 * dtheta
+def half_angle_trig(half):
+    """(sin(half)/half, sin(half), cos(half)) of an array of half arc angles.
+
+    Polynomials while every |half| < 0.05 (first omitted terms < 1.1e-16 and
+    3e-20): no libm call, which at 10,000 robots costs more than the rest of
+    the arc. Otherwise numpy's sin and cos.
+    """
     if np.abs(half).max() < 0.05:
-        # Taylor series of sin(x)/x; the first omitted term x^8/9! < 1.1e-16 here
         q = half * half
         sinc = 1.0 - q * (1.0 / 6.0 - q * (1.0 / 120.0 - q * (1.0 / 5040.0)))
-    else:
-        with np.errstate(divide='ignore', invalid='ignore'):
-            sinc = np.where(half != 0.0, np.sin(half) / half, 1.0)
-    chord = v * h * sinc
-    mid = yaw + half
-    return x + chord * np.cos(mid), y + chord * np.sin(mid), wrap(yaw + dtheta)
+        cos = 1.0 - q * (0.5 - q * (1.0 / 24.0 - q * (1.0 / 720.0 - q * (1.0 / 40320.0))))
+        return sinc, half * sinc, cos
+    sin = np.sin(half)
+    with np.errstate(divide='ignore', invalid='ignore'):
+        sinc = np.where(half != 0.0, sin / half, 1.0)
+    return sinc, sin, np.cos(half)
 
 
 def _command(value, n: int) -> np.ndarray:
@@ -127,10 +143,11 @@ def _command(value, n: int) -> np.ndarray:
 
 
 def _deadband(value, width, active: bool):
-    """Seed 001 Sec. 7 deadband: value - width sign(value) if |value| > width, else 0."""
+    """Seed 001 Sec. 7 deadband: value - width sign(value) if |value| > width, else 0
+    (as sign(value) max(|value| - width, 0), the same floating-point result)."""
     if not active:
         return value
-    return np.where(np.abs(value) > width, value - width * np.sign(value), 0.0)
+    return np.sign(value) * np.maximum(np.abs(value) - width, 0.0)
 
 
 def _rate_limited(current, target, max_delta, mask, all_on: bool, any_on: bool):
@@ -145,7 +162,17 @@ def _rate_limited(current, target, max_delta, mask, all_on: bool, any_on: bool):
 
 
 class BatchPlant:
-    """N first-order-loop plants; see the module docstring."""
+    """N first-order-loop plants; see the module docstring.
+
+    Headings are carried twice: as angles (``yaw``, wrapped, advanced exactly
+    as the single plant does) and as (cos, sin) pairs advanced by rotation
+    with the arc's half-angle (``half_angle_trig``), so a step needs no
+    trigonometric call; the pairs are re-anchored to the angles every
+    ``REANCHOR`` substeps (rounding drift < 1e-13 rad in between). The
+    controllers get them with the odometry (``odometry()``).
+    """
+
+    REANCHOR = 256
 
     def __init__(self, params, n: int | None = None, initial_pose=None, seed: int = 0, **overrides):
         p = stack_params(params, n, **overrides)
@@ -165,24 +192,35 @@ class BatchPlant:
         self._all_ideal = bool(self._ideal.all())
         J = p['wheel_inertia']
         with np.errstate(divide='ignore'):
-            self._stiffness = np.where(self._ideal, 0.0, J / np.where(self._ideal, 1.0, tau))
-        self._a = (self._stiffness + p['viscous_friction']) / J
-        self._any_friction = bool((p['coulomb_friction'] > 0.0).any())
+            stiffness = np.where(self._ideal, 0.0, J / np.where(self._ideal, 1.0, tau))
+        self._a = (stiffness + p['viscous_friction']) / J
+        # the loop's ODE as dw/dt = drive_gain w_sp - friction_rate sign(w) - a w
+        self._drive_gain = stiffness / J
+        self._friction_rate = p['coulomb_friction'] / J
+        self._friction = p['coulomb_friction'] > 0.0
+        self._any_friction = bool(self._friction.any())
+        self._all_friction = bool(self._friction.all())
         self._noisy = p['wheel_speed_noise'] > 0.0
         self._any_noise = bool(self._noisy.any())
         self._limit_v = p['accel_limit_v'] > 0.0
         self._limit_w = p['accel_limit_omega'] > 0.0
         self._cache: Dict[float, tuple] = {}
         r, b = p['wheel_radius'], p['track_width']
-        self._r_truth_l = r * (1.0 - p['slip_left'])
-        self._r_truth_r = r * (1.0 - p['slip_right'])
-        self._r_odom = r * (1.0 + p['odom_scale_error'])
-        self._b_odom = b * (1.0 + p['odom_track_error'])
+        self._half_track = 0.5 * b
+        self._inv_radius = 1.0 / r
+        self._wheel_limit = p['max_wheel_speed']
+        limited = self._wheel_limit > 0.0
+        self._any_wheel_limit = bool(limited.any())
+        self._all_wheel_limit = bool(limited.all())
+        r_truth_l = r * (1.0 - p['slip_left'])
+        r_truth_r = r * (1.0 - p['slip_right'])
+        r_odom = r * (1.0 + p['odom_scale_error'])
+        b_odom = b * (1.0 + p['odom_track_error'])
         # body velocities of (truth, odometry) as linear maps of the wheel speeds, shape (2, N)
-        self._cv_l = np.stack((0.5 * self._r_truth_l, 0.5 * self._r_odom))
-        self._cv_r = np.stack((0.5 * self._r_truth_r, 0.5 * self._r_odom))
-        self._cw_l = np.stack((-self._r_truth_l / b, -self._r_odom / self._b_odom))
-        self._cw_r = np.stack((self._r_truth_r / b, self._r_odom / self._b_odom))
+        self._cv_l = np.stack((0.5 * r_truth_l, 0.5 * r_odom))
+        self._cv_r = np.stack((0.5 * r_truth_r, 0.5 * r_odom))
+        self._cw_l = np.stack((-r_truth_l / b, -r_odom / b_odom))
+        self._cw_r = np.stack((r_truth_r / b, r_odom / b_odom))
         self._fast_capable = self._ideal & ~self._noisy
         self._fast_capable_any = bool(self._fast_capable.any())
         self._deadband_v = bool((p['deadband_linear'] > 0.0).any())
@@ -194,15 +232,21 @@ class BatchPlant:
     def reset(self, seed: int | None = None) -> None:
         if seed is not None:
             self._seed = int(seed)
-        process, _ = np.random.SeedSequence(self._seed).spawn(2)
+        process, measurement = np.random.SeedSequence(self._seed).spawn(2)
         self._rng = np.random.default_rng(process)
+        self._rng_measure = np.random.default_rng(measurement)
         n = self.n
         # poses (truth, odometry) x (x, y, yaw): shape (3, 2, N)
         self._pose = np.repeat(self._initial_pose.T[:, None, :], 2, axis=1)
+        self._reanchor()
         self._set_v = np.zeros(n)
         self._set_w = np.zeros(n)
         self._w = np.zeros((2, n))       # loop wheel speeds (left, right), rad/s
         self._noise = np.zeros((2, n))   # wheel speed disturbance, rad/s
+
+    def _reanchor(self) -> None:
+        self._cos, self._sin = np.cos(self._pose[2]), np.sin(self._pose[2])
+        self._since_anchor = 0
 
     # ------------------------------------------------------------ helpers
     def _constants(self, dt: float):
@@ -211,8 +255,7 @@ class BatchPlant:
         if hit is None:
             n_sub = max(1, math.ceil(dt / self.max_substep - 1e-9))
             h = dt / n_sub
-            a = self._a
-            decay, phi1, phi2 = _exp_integrals(a, h)
+            decay, phi1, phi2 = _exp_integrals(self._a, h)
             corr = self.p['wheel_noise_correlation_time']
             n_decay = np.exp(-h / corr)
             kick = self.p['wheel_speed_noise'] * np.sqrt(-np.expm1(-2.0 * h / corr))
@@ -223,66 +266,86 @@ class BatchPlant:
 
     def _setpoints(self, v, omega):
         """Wheel setpoints (2, N) with the motor limit."""
-        p = self.p
-        half = 0.5 * omega * p['track_width']
-        sp = np.stack(((v - half) / p['wheel_radius'], (v + half) / p['wheel_radius']))
-        limit = p['max_wheel_speed']
-        if (limit > 0.0).any():
-            on = limit > 0.0
-            if self.scale_mode:
-                peak = np.abs(sp).max(axis=0)
-                with np.errstate(divide='ignore', invalid='ignore'):
-                    scale = np.where(on & (peak > limit), limit / peak, 1.0)
-                sp = np.where(scale != 1.0, sp * scale, sp)
-            else:
-                sp = np.where(on, np.clip(sp, -limit, limit), sp)
-        return sp
+        half = omega * self._half_track
+        sp = np.stack((v - half, v + half))
+        sp *= self._inv_radius
+        if not self._any_wheel_limit:
+            return sp
+        limit = self._wheel_limit
+        if self.scale_mode:
+            peak = np.maximum(np.abs(sp[0]), np.abs(sp[1]))
+            with np.errstate(divide='ignore', invalid='ignore'):
+                scale = np.minimum(limit / peak, 1.0)     # 1 unless peak > limit (x 1.0 is exact)
+            if not self._all_wheel_limit:
+                scale = np.where(limit > 0.0, scale, 1.0)
+            sp *= scale
+            return sp
+        if self._all_wheel_limit:
+            return np.minimum(np.maximum(sp, -limit), limit)
+        return np.where(limit > 0.0, np.clip(sp, -limit, limit), sp)
 
     def _wheel_ode(self, w0, w_sp, h, decay, phi1, phi2):
         """First-order loop with friction and stiction over h, for both wheels (2, N)."""
-        p = self.p
-        J, c = p['wheel_inertia'], p['coulomb_friction']
-        drive = self._stiffness * w_sp
+        alpha = self._drive_gain * w_sp
         if not self._any_friction:
-            alpha = drive / J
             return w0 * decay + alpha * phi1, w0 * phi1 + alpha * phi2
-        at_rest = w0 == 0.0
         direction = np.sign(w0)          # +-1 while the wheel turns
-        if at_rest.any():
-            direction = np.where(at_rest, np.sign(drive), direction)
-        alpha = (drive - c * direction) / J
+        at_rest = direction == 0.0
+        any_at_rest = bool(at_rest.any())
+        if any_at_rest:
+            direction = np.where(at_rest, np.sign(alpha), direction)
+        alpha = alpha - self._friction_rate * direction
         w1 = w0 * decay + alpha * phi1
         integral = w0 * phi1 + alpha * phi2
-        if at_rest.any():
-            stuck = at_rest & (np.abs(drive) <= c)
+        if any_at_rest:
+            stuck = at_rest & (np.abs(self._drive_gain * w_sp) <= self._friction_rate)
             w1 = np.where(stuck, 0.0, w1)
             integral = np.where(stuck, 0.0, integral)
-        cross = (c > 0.0) & (w1 * direction < 0.0)
+        cross = w1 * direction < 0.0
+        if not self._all_friction:
+            cross &= self._friction
         if cross.any():
-            idx = np.nonzero(cross)
-            a = np.broadcast_to(self._a, w0.shape)[idx]
-            al, wz, dr = alpha[idx], w0[idx], drive[idx]
-            cc, jj = np.broadcast_to(c, w0.shape)[idx], np.broadcast_to(J, w0.shape)[idx]
-            with np.errstate(divide='ignore', invalid='ignore'):
-                w_inf = al / a
-                t0 = np.where(a * h > 1e-12, -np.log(w_inf / (w_inf - wz)) / a, -wz / al)
-            t0 = np.minimum(np.maximum(t0, 0.0), h)
-            _, part = _linear_ode(wz, al, a, t0)
-            # from rest for the remaining h - t0 (cannot cross zero again)
-            moves = np.abs(dr) > cc
-            alpha2 = (dr - cc * np.sign(dr)) / jj
-            w_rest, rest = _linear_ode(0.0, alpha2, a, h - t0)
-            w1[idx] = np.where(moves, w_rest, 0.0)
-            integral[idx] = part + np.where(moves, rest, 0.0)
+            self._stop_in_substep(cross, w0, w_sp, alpha, h, w1, integral)
         return w1, integral
+
+    def _stop_in_substep(self, cross, w0, w_sp, alpha, h, w1, integral) -> None:
+        """Wheels that decelerate through zero: friction holds them at t0, then they start
+        from rest for h - t0 if the drive beats friction (in place on w1, integral)."""
+        idx = np.nonzero(cross)
+        a = np.broadcast_to(self._a, w0.shape)[idx]
+        al, wz = alpha[idx], w0[idx]
+        drive = np.broadcast_to(self._drive_gain, w0.shape)[idx] * w_sp[idx]
+        friction = np.broadcast_to(self._friction_rate, w0.shape)[idx]
+        with np.errstate(divide='ignore', invalid='ignore'):
+            w_inf = al / a
+            t0 = np.where(a * h > 1e-12, -np.log(w_inf / (w_inf - wz)) / a, -wz / al)
+        t0 = np.minimum(np.maximum(t0, 0.0), h)
+        _, part = _linear_ode(wz, al, a, t0)
+        moves = np.abs(drive) > friction
+        w_rest, rest = _linear_ode(0.0, drive - friction * np.sign(drive), a, h - t0)
+        w1[idx] = np.where(moves, w_rest, 0.0)
+        integral[idx] = part + np.where(moves, rest, 0.0)
 
     def _advance_poses(self, mean, h):
         """Truth and odometry poses by the exact arc at the mean wheel speeds (2, N) over h."""
         l, r = mean[0], mean[1]
         v = self._cv_l * l + self._cv_r * r
-        omega = self._cw_l * l + self._cw_r * r
-        x, y, yaw = self._pose
-        self._pose = np.stack(unicycle_step(x, y, yaw, v, omega, h))
+        half = (self._cw_l * l + self._cw_r * r) * (0.5 * h)
+        sinc, sin_half, cos_half = half_angle_trig(half)
+        if self._since_anchor >= self.REANCHOR:
+            self._reanchor()
+        self._since_anchor += 1
+        c, s = self._cos, self._sin
+        # heading at mid-arc, then at the end: two rotations by half
+        cos_mid = c * cos_half - s * sin_half
+        sin_mid = s * cos_half + c * sin_half
+        self._cos = cos_mid * cos_half - sin_mid * sin_half
+        self._sin = sin_mid * cos_half + cos_mid * sin_half
+        chord = v * sinc * h
+        pose = self._pose
+        pose[0] += chord * cos_mid
+        pose[1] += chord * sin_mid
+        pose[2] = wrap(pose[2] + (half + half))
 
     # pose views (N,)
     x = property(lambda self: self._pose[0, 0])
@@ -291,6 +354,28 @@ class BatchPlant:
     odom_x = property(lambda self: self._pose[0, 1])
     odom_y = property(lambda self: self._pose[1, 1])
     odom_yaw = property(lambda self: self._pose[2, 1])
+
+    def heading_trig(self):
+        """(cos yaw, sin yaw) of the true headings (views of the live state)."""
+        return self._cos[0], self._sin[0]
+
+    def odometry(self) -> Odometry:
+        """The controllers' input: odometry pose, its (cos, sin) and yaw rate, (N,) arrays (copies)."""
+        pose = self._pose[:, 1].copy()
+        return Odometry(pose[0], pose[1], pose[2], self._cos[1].copy(), self._sin[1].copy(), self.odom_omega)
+
+    def measure_pose(self) -> Odometry:
+        """A pose sensor, as ``DiffDrivePlant.measure_pose``: true pose + N(0, pose_noise_position)
+        on x, y and N(0, pose_noise_yaw) on yaw (wrapped), drawn as ``standard_normal((N, 3))``
+        from the measurement stream. Pose only: cos_yaw, sin_yaw and omega are None."""
+        p = self.p
+        x, y, yaw = self._pose[0, 0].copy(), self._pose[1, 0].copy(), self._pose[2, 0].copy()
+        if (p['pose_noise_position'] > 0.0).any() or (p['pose_noise_yaw'] > 0.0).any():
+            noise = self._rng_measure.standard_normal((self.n, 3)).T
+            x += p['pose_noise_position'] * noise[0]
+            y += p['pose_noise_position'] * noise[1]
+            yaw = wrap(yaw + p['pose_noise_yaw'] * noise[2])
+        return Odometry(x, y, yaw, None, None, None)
 
     # --------------------------------------------------------------- step
     def step(self, v_cmd, omega_cmd, dt: float) -> None:
@@ -301,7 +386,7 @@ class BatchPlant:
             raise ValueError(f'dt must be finite and > 0, got {dt!r}')
         v_cmd = _command(v_cmd, self.n)
         omega_cmd = _command(omega_cmd, self.n)
-        if not np.isfinite(v_cmd.sum() + omega_cmd.sum()):
+        if not math.isfinite(v_cmd.sum() + omega_cmd.sum()):
             raise ValueError('non-finite velocity command')
         target_v = _deadband(v_cmd, p['deadband_linear'], self._deadband_v)
         target_w = _deadband(omega_cmd, p['deadband_angular'], self._deadband_w)
@@ -314,14 +399,14 @@ class BatchPlant:
         else:
             all_fast = any_fast = False
         if any_fast:
-            start = self._pose
+            start = self._pose.copy(), self._cos, self._sin, self._since_anchor
             w_fast = self._setpoints(target_v, target_w)
             self._advance_poses(w_fast, dt)
-            fast_pose = self._pose
             if all_fast:
                 self._set_v, self._set_w, self._w = target_v, target_w, w_fast
                 return
-            self._pose = start
+            fast_state = self._pose, self._cos, self._sin
+            self._pose, self._cos, self._sin, self._since_anchor = start
 
         n_sub, h, decay, phi1, phi2, n_decay, kick, step_v, step_w = self._constants(dt)
         lv_all, lv_any = self._uniform['limit_v']
@@ -337,8 +422,7 @@ class BatchPlant:
                 self._w = self._setpoints(v1, w1)
             else:
                 w_end, integral = self._wheel_ode(self._w, sp, h, decay, phi1, phi2)
-                with np.errstate(divide='ignore', invalid='ignore'):
-                    mean = integral / h
+                mean = integral * (1.0 / h)
                 if self._ideal.any():
                     mean = np.where(self._ideal, sp, mean)
                     w_end = np.where(self._ideal, self._setpoints(v1, w1), w_end)
@@ -351,7 +435,9 @@ class BatchPlant:
             self._advance_poses(mean, h)
 
         if any_fast:
-            self._pose = np.where(fast, fast_pose, self._pose)
+            self._pose = np.where(fast, fast_state[0], self._pose)
+            self._cos = np.where(fast, fast_state[1], self._cos)
+            self._sin = np.where(fast, fast_state[2], self._sin)
             self._set_v = np.where(fast, target_v, self._set_v)
             self._set_w = np.where(fast, target_w, self._set_w)
             self._w = np.where(fast, w_fast, self._w)
