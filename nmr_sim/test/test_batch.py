@@ -166,3 +166,29 @@ def test_bad_input_is_rejected():
         batch_law('hgo_smc_tracker', 2, {'epsilon': [0.1, 0.0]})
     with pytest.raises(ValueError, match='k_x'):
         batch_law('geometric_tracker', 2, {'k_x': [1.0, 2.0, 3.0]})
+
+
+def test_hgo_guard_resets_only_the_robot_whose_measurement_jumps():
+    # three robots fed the same synthetic pose streams as three scalar HGO laws; robot 1's
+    # measurement jumps 2 m at step 50 (> divergence_threshold 1 m): only its observer resets
+    from nmr_msgs_util.types import ReferenceSample, RobotState
+    from nmr_sim.batch.laws import ReferenceStep
+    from nmr_sim.batch.plant import Odometry
+    law = batch_law('hgo_smc_tracker', 3)
+    singles = [HgoSmcTracker() for _ in range(3)]
+    law.reset()
+    for k in range(120):
+        t = 0.01 * k
+        x = np.array([0.5 * t, 0.5 * t + 0.01, 0.5 * t - 0.02])
+        if k >= 50:
+            x[1] += 2.0
+        y, yaw = np.array([0.01, -0.01, 0.0]), np.array([0.02, 0.0, -0.03])
+        ref = ReferenceSample(0.5 * t, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0)
+        v, w = law.compute(t, Odometry(x, y, yaw, None, None, None),
+                           ReferenceStep(ref.x, ref.y, ref.yaw, 1.0, 0.0, ref.v, ref.omega, ref.v_dot))
+        resets = []
+        for i, single in enumerate(singles):
+            out = single.compute(t, RobotState(x[i], y[i], yaw[i]), ref)
+            assert v[i] == pytest.approx(out.command.v, abs=1e-9) and w[i] == pytest.approx(out.command.omega, abs=1e-9)
+            resets.append(out.diagnostics['observer_resets'])
+    assert law.resets.tolist() == resets == [0, 1, 0]

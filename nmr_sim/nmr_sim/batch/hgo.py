@@ -97,10 +97,10 @@ class BatchHgoSmc:
         q_new = p00 * q + p01 * d + prev0 * z_prev + now0 * z + f0 * f
         d_new = p10 * q + p11 * d + prev1 * z_prev + now1 * z + f1 * f
         self._q, self._d = q_new, d_new
+        # the guard; written as "not <=" so that NaN (every comparison false) counts as bad
         with np.errstate(invalid='ignore'):
-            bad = ~(np.isfinite(q_new).all(axis=0) & np.isfinite(d_new).all(axis=0)) \
-                | (np.abs(z - q_new) > g['divergence_threshold']).any(axis=0) \
-                | (np.abs(d_new) > g['rate_threshold']).any(axis=0)
+            bad = ~((np.abs(z - q_new).max(axis=0) <= g['divergence_threshold'])
+                    & (np.abs(d_new).max(axis=0) <= g['rate_threshold']))
         if bad.any():
             self._initialise(t, z, bad)
             self.resets += bad

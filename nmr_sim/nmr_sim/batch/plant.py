@@ -119,22 +119,23 @@ def _linear_ode(w0, alpha, a, h):
     return w0 * decay + alpha * phi1, w0 * phi1 + alpha * phi2
 
 
-def half_angle_trig(half):
-    """(sin(half)/half, sin(half), cos(half)) of an array of half arc angles.
+def half_angle_rotation(half):
+    """(sin(half)/half, cos(half) + i sin(half)) of an array of half arc angles.
 
-    Polynomials while every |half| < 0.05 (first omitted terms < 1.1e-16 and
-    3e-20): no libm call, which at 10,000 robots costs more than the rest of
-    the arc. Otherwise numpy's sin and cos.
+    Polynomials while every |half| < 0.05 (first omitted term of the sinc
+    series < 1.1e-16; cos = sqrt(1 - sin^2), exact to an ulp there): no libm
+    call, which at 10,000 robots costs more than the rest of the arc.
+    Otherwise numpy's sin and cos.
     """
     if np.abs(half).max() < 0.05:
         q = half * half
         sinc = 1.0 - q * (1.0 / 6.0 - q * (1.0 / 120.0 - q * (1.0 / 5040.0)))
-        cos = 1.0 - q * (0.5 - q * (1.0 / 24.0 - q * (1.0 / 720.0 - q * (1.0 / 40320.0))))
-        return sinc, half * sinc, cos
+        sin = half * sinc
+        return sinc, np.sqrt(1.0 - sin * sin) + 1j * sin
     sin = np.sin(half)
     with np.errstate(divide='ignore', invalid='ignore'):
         sinc = np.where(half != 0.0, sin / half, 1.0)
-    return sinc, sin, np.cos(half)
+    return sinc, np.cos(half) + 1j * sin
 
 
 def _command(value, n: int) -> np.ndarray:
@@ -164,12 +165,14 @@ def _rate_limited(current, target, max_delta, mask, all_on: bool, any_on: bool):
 class BatchPlant:
     """N first-order-loop plants; see the module docstring.
 
-    Headings are carried twice: as angles (``yaw``, wrapped, advanced exactly
-    as the single plant does) and as (cos, sin) pairs advanced by rotation
-    with the arc's half-angle (``half_angle_trig``), so a step needs no
-    trigonometric call; the pairs are re-anchored to the angles every
-    ``REANCHOR`` substeps (rounding drift < 1e-13 rad in between). The
-    controllers get them with the odometry (``odometry()``).
+    Positions are complex (x + i y) and headings are carried twice: as
+    angles (``yaw``, wrapped, advanced exactly as the single plant does) and
+    as unit complex numbers cos + i sin, advanced by multiplying with the
+    arc's half-angle rotation (``half_angle_rotation``), so a step needs no
+    trigonometric call and few numpy calls; they are re-anchored to the
+    angles every ``REANCHOR`` substeps (rounding drift < 1e-13 rad in
+    between). The controllers get cos and sin with the odometry
+    (``odometry()``).
     """
 
     REANCHOR = 256
@@ -236,8 +239,10 @@ class BatchPlant:
         self._rng = np.random.default_rng(process)
         self._rng_measure = np.random.default_rng(measurement)
         n = self.n
-        # poses (truth, odometry) x (x, y, yaw): shape (3, 2, N)
-        self._pose = np.repeat(self._initial_pose.T[:, None, :], 2, axis=1)
+        # (truth, odometry) x N: position x + i y, yaw, heading cos + i sin
+        start = self._initial_pose.T
+        self._position = np.repeat((start[0] + 1j * start[1])[None, :], 2, axis=0)
+        self._yaw = np.repeat(start[2][None, :], 2, axis=0)
         self._reanchor()
         self._set_v = np.zeros(n)
         self._set_w = np.zeros(n)
@@ -245,7 +250,7 @@ class BatchPlant:
         self._noise = np.zeros((2, n))   # wheel speed disturbance, rad/s
 
     def _reanchor(self) -> None:
-        self._cos, self._sin = np.cos(self._pose[2]), np.sin(self._pose[2])
+        self._heading = np.cos(self._yaw) + 1j * np.sin(self._yaw)
         self._since_anchor = 0
 
     # ------------------------------------------------------------ helpers
@@ -331,45 +336,38 @@ class BatchPlant:
         l, r = mean[0], mean[1]
         v = self._cv_l * l + self._cv_r * r
         half = (self._cw_l * l + self._cw_r * r) * (0.5 * h)
-        sinc, sin_half, cos_half = half_angle_trig(half)
+        sinc, rotation = half_angle_rotation(half)
         if self._since_anchor >= self.REANCHOR:
             self._reanchor()
         self._since_anchor += 1
-        c, s = self._cos, self._sin
-        # heading at mid-arc, then at the end: two rotations by half
-        cos_mid = c * cos_half - s * sin_half
-        sin_mid = s * cos_half + c * sin_half
-        self._cos = cos_mid * cos_half - sin_mid * sin_half
-        self._sin = sin_mid * cos_half + cos_mid * sin_half
-        chord = v * sinc * h
-        pose = self._pose
-        pose[0] += chord * cos_mid
-        pose[1] += chord * sin_mid
-        pose[2] = wrap(pose[2] + (half + half))
+        mid = self._heading * rotation          # heading at mid-arc
+        self._heading = mid * rotation
+        self._position += (v * sinc * h) * mid  # the chord
+        self._yaw = wrap(self._yaw + (half + half))
 
     # pose views (N,)
-    x = property(lambda self: self._pose[0, 0])
-    y = property(lambda self: self._pose[1, 0])
-    yaw = property(lambda self: self._pose[2, 0])
-    odom_x = property(lambda self: self._pose[0, 1])
-    odom_y = property(lambda self: self._pose[1, 1])
-    odom_yaw = property(lambda self: self._pose[2, 1])
+    x = property(lambda self: self._position.real[0])
+    y = property(lambda self: self._position.imag[0])
+    yaw = property(lambda self: self._yaw[0])
+    odom_x = property(lambda self: self._position.real[1])
+    odom_y = property(lambda self: self._position.imag[1])
+    odom_yaw = property(lambda self: self._yaw[1])
 
     def heading_trig(self):
         """(cos yaw, sin yaw) of the true headings (views of the live state)."""
-        return self._cos[0], self._sin[0]
+        return self._heading.real[0], self._heading.imag[0]
 
     def odometry(self) -> Odometry:
         """The controllers' input: odometry pose, its (cos, sin) and yaw rate, (N,) arrays (copies)."""
-        pose = self._pose[:, 1].copy()
-        return Odometry(pose[0], pose[1], pose[2], self._cos[1].copy(), self._sin[1].copy(), self.odom_omega)
+        return Odometry(self.odom_x.copy(), self.odom_y.copy(), self.odom_yaw.copy(),
+                        self._heading.real[1].copy(), self._heading.imag[1].copy(), self.odom_omega)
 
     def measure_pose(self) -> Odometry:
         """A pose sensor, as ``DiffDrivePlant.measure_pose``: true pose + N(0, pose_noise_position)
         on x, y and N(0, pose_noise_yaw) on yaw (wrapped), drawn as ``standard_normal((N, 3))``
         from the measurement stream. Pose only: cos_yaw, sin_yaw and omega are None."""
         p = self.p
-        x, y, yaw = self._pose[0, 0].copy(), self._pose[1, 0].copy(), self._pose[2, 0].copy()
+        x, y, yaw = self.x.copy(), self.y.copy(), self.yaw.copy()
         if (p['pose_noise_position'] > 0.0).any() or (p['pose_noise_yaw'] > 0.0).any():
             noise = self._rng_measure.standard_normal((self.n, 3)).T
             x += p['pose_noise_position'] * noise[0]
@@ -399,14 +397,14 @@ class BatchPlant:
         else:
             all_fast = any_fast = False
         if any_fast:
-            start = self._pose.copy(), self._cos, self._sin, self._since_anchor
+            start = None if all_fast else (self._position.copy(), self._yaw, self._heading, self._since_anchor)
             w_fast = self._setpoints(target_v, target_w)
             self._advance_poses(w_fast, dt)
             if all_fast:
                 self._set_v, self._set_w, self._w = target_v, target_w, w_fast
                 return
-            fast_state = self._pose, self._cos, self._sin
-            self._pose, self._cos, self._sin, self._since_anchor = start
+            fast_state = self._position, self._yaw, self._heading
+            self._position, self._yaw, self._heading, self._since_anchor = start
 
         n_sub, h, decay, phi1, phi2, n_decay, kick, step_v, step_w = self._constants(dt)
         lv_all, lv_any = self._uniform['limit_v']
@@ -435,9 +433,9 @@ class BatchPlant:
             self._advance_poses(mean, h)
 
         if any_fast:
-            self._pose = np.where(fast, fast_state[0], self._pose)
-            self._cos = np.where(fast, fast_state[1], self._cos)
-            self._sin = np.where(fast, fast_state[2], self._sin)
+            self._position = np.where(fast, fast_state[0], self._position)
+            self._yaw = np.where(fast, fast_state[1], self._yaw)
+            self._heading = np.where(fast, fast_state[2], self._heading)
             self._set_v = np.where(fast, target_v, self._set_v)
             self._set_w = np.where(fast, target_w, self._set_w)
             self._w = np.where(fast, w_fast, self._w)
