@@ -4,8 +4,9 @@ Sections (each figure with a ratio against a baseline measured in the same run):
 
   controller step    us per ``compute`` of every registered law      (baseline: geometric tracker)
   plant step         us per ``DiffDrivePlant.step`` (dt = 10 ms), each preset  (baseline: ideal)
-  batch              robot-steps/s of ``nmr_sim.batch`` closed loops  (baseline: the per-step core loop)
-  Monte Carlo        1,000 MART runs with randomised plants, per controller
+  batch              robot-steps/s of ``nmr_sim.batch`` closed loops, every batch law, N = 1,000
+                     and 10,000 on the MART path (baseline: the same law's per-step core loop)
+  Monte Carlo        1,000 MART runs with randomised plants, per controller (ratio: to the 1 s target)
   lockstep DDS       plant + reference + geometric tracker + recorder as processes; steps/s from
                      the recorder's wall-clock log times, first to last step (start-up excluded)
                      (baseline: the same closed loop on the cores, no DDS)
@@ -35,7 +36,7 @@ from nmr_controllers.interface import law_class, law_names
 from nmr_msgs_util.bag_io import read_messages
 from nmr_msgs_util.errors import NmrError
 from nmr_msgs_util.types import ReferenceSample, RobotState, VelocityCommand
-from nmr_sim.batch import BatchPlant, batch_law, monte_carlo, run_batch
+from nmr_sim.batch import BATCH_LAWS, BatchPlant, batch_law, monte_carlo, summarise_batch
 from nmr_sim.core_loop import run_closed_loop
 from nmr_sim.fleet import cross_talk_problems, run_fleet
 from nmr_sim.plant import PRESETS, DiffDrivePlant, params_from_preset
@@ -124,27 +125,30 @@ def bench_plants(t: Table, quick: bool):
 
 
 def bench_batch(t: Table, quick: bool):
+    """Closed-loop throughput of every batch law on the MART path (mart_like, one substep per
+    10 ms step, streamed summaries), against the same law's per-step core loop."""
     reference = make_reference('mart')
-    duration = 5.0 if quick else 10.0
-    results = {}
-    for preset in ('paper_deadband', 'mart_like'):
-        params = params_from_preset(preset, max_substep=0.01)
+    params = params_from_preset('mart_like', max_substep=0.01)
+    sizes = (1000,) if quick else (1000, 10000)
+    for name in BATCH_LAWS:
+        duration = 3.0 if quick else 5.0
+        single = law_class(name)()
         started = time.perf_counter()
-        run_closed_loop(law_class('geometric_tracker')(), DiffDrivePlant(params), reference, duration)
-        per_step = (time.perf_counter() - started) / round(duration / 0.01)
-        base = 1.0 / per_step
-        t.add('batch', f'per-step core loop, {preset}, 1 robot', base, 'robot-steps/s', 1.0, 'itself')
-        for n in ((1000,) if quick else (1000, 10000)):
-            plant = BatchPlant(params, n, np.random.default_rng(0).uniform(-0.05, 0.05, (n, 3)))
-            law = batch_law('geometric_tracker', n)
+        run_closed_loop(single, DiffDrivePlant(params), reference, duration)
+        base = round(duration / 0.01) / (time.perf_counter() - started)
+        t.add('batch', f'{name}: per-step core loop, 1 robot', base, 'robot-steps/s', 1.0, 'itself')
+        for n in sizes:
             d = duration if n <= 1000 else duration / 2
-            started = time.perf_counter()
-            run_batch(law, plant, reference, d)
-            rate = n * round(d / 0.01) / (time.perf_counter() - started)
-            results[(preset, n)] = rate
-            t.add('batch', f'batch loop, {preset}, N = {n}', rate, 'robot-steps/s', rate / base,
-                  'per-step core loop')
-    return results
+            pose = np.random.default_rng(0).uniform(-0.05, 0.05, (n, 3))
+            best = float('inf')
+            for _ in range(2):   # the better of two: the first also warms caches and allocators
+                plant, law = BatchPlant(params, n, pose), batch_law(name, n)
+                started = time.perf_counter()
+                summarise_batch(law, plant, reference, d)
+                best = min(best, time.perf_counter() - started)
+            rate = n * round(d / 0.01) / best
+            t.add('batch', f'  N = {n:,} robots', rate, 'robot-steps/s', rate / base, 'per-step core loop',
+                  key=f'batch/{name}/{n}', target='>= 5 M robot-steps/s')
 
 
 def bench_monte_carlo(t: Table, quick: bool):
@@ -152,19 +156,24 @@ def bench_monte_carlo(t: Table, quick: bool):
     mc = monte_carlo(runs=runs, duration=None if not quick else 10.0)
     for name, d in mc['controllers'].items():
         q = d['max_error_m']
-        t.add('monte carlo', f'{name}: {runs} MART runs x {mc["duration_s"]:g} s, wall', d['wall_s'], 's', None, '',
-              key=f'monte_carlo/{name}', detail=d)
-        t.add('monte carlo', f'  max error p50 / p95 / p99',
+        t.add('monte carlo', f'{name}: {runs} MART runs x {mc["duration_s"]:g} s, wall', d['wall_s'], 's',
+              d['wall_s'] / 1.0, 'target 1 s', key=f'monte_carlo/{name}', detail=d)
+        t.add('monte carlo', '  max error p50 / p95 / p99',
               f'{q["p50"] * 1000:.1f}/{q["p95"] * 1000:.1f}/{q["p99"] * 1000:.1f}', 'mm')
         s = d['share_below_1cm']
-        t.add('monte carlo', f'  time below 1 cm p5 / p50 / p95',
+        t.add('monte carlo', '  time below 1 cm p5 / p50 / p95',
               f'{100 * s["p5"]:.0f}/{100 * s["p50"]:.0f}/{100 * s["p95"]:.0f}', '%')
     return mc
 
 
 # ---------------------------------------------------------------- DDS
-def bench_lockstep(t: Table, work: Path, quick: bool, core_rate: float):
+def bench_lockstep(t: Table, work: Path, quick: bool):
     duration = 20.0 if quick else 40.0
+    # baseline: the same closed loop (geometric, circle, paper_deadband) on the cores, no DDS
+    started = time.perf_counter()
+    run_closed_loop(law_class('geometric_tracker')(), DiffDrivePlant(params_from_preset('paper_deadband')),
+                    make_reference('circle'), 10.0)
+    core_rate = 1000 / (time.perf_counter() - started)
     base = Scenario(controller='geometric_tracker', trajectory='circle', preset='paper_deadband',
                     lockstep=True, rate=100.0, duration=duration)
     with allocate_domain() as domain:
@@ -297,9 +306,8 @@ def main(argv=None) -> int:
         bench_plants(t, opts.quick)
         bench_batch(t, opts.quick)
         extra['monte_carlo'] = bench_monte_carlo(t, opts.quick)
-        core_rate = t.data['batch/per-step core loop, paper_deadband, 1 robot']['value']
         if not opts.no_dds:
-            for section, run in (('lockstep DDS', lambda: bench_lockstep(t, work, opts.quick, core_rate)),
+            for section, run in (('lockstep DDS', lambda: bench_lockstep(t, work, opts.quick)),
                                  ('real time', lambda: bench_real_time(t, work, opts.quick))):
                 _guarded(t, section, run)
             extra['fleet'] = []

@@ -79,10 +79,12 @@ class BatchHgoSmc:
         g = self.gains
         if self._q is None:
             self._initialise(t, measured)
+            self._z_prev = measured
             return
         dt = t - self._last_t
         q = self._q
         z = np.stack((measured[0], measured[1], q[2] + wrap(measured[2] - q[2])))
+        z_prev, self._z_prev = self._z_prev, z
         if dt <= 0.0 or dt > g['max_dt']:
             if dt > g['max_dt']:
                 self._initialise(t, z)
@@ -91,8 +93,8 @@ class BatchHgoSmc:
         v, omega = self._command
         mid = q[2] + 0.5 * omega * dt
         f = np.stack((v * np.cos(mid), v * np.sin(mid), omega))
-        z_prev = self._z_prev.copy()
-        z_prev[2] = z[2] + wrap(z_prev[2] - z[2])
+        # z_prev, kept unwrapped next to the previous estimate, is within a step's turn of z:
+        # the scalar law's re-wrapping of it next to z is the identity here
         d = self._d
         q_new = p00 * q + p01 * d + prev0 * z_prev + now0 * z + f0 * f
         d_new = p10 * q + p11 * d + prev1 * z_prev + now1 * z + f1 * f
@@ -110,9 +112,8 @@ class BatchHgoSmc:
         measured = np.stack((odometry.x, odometry.y, odometry.yaw))
         self._observe(t, measured)
         self._last_t = t
-        self._z_prev = measured
-        yaw_hat = wrap(self._q[2])
-        e = frame_error(self._q[0], self._q[1], yaw_hat, reference.x, reference.y, reference.yaw,
+        # the unwrapped yaw estimate: frame_error wraps the heading error itself
+        e = frame_error(self._q[0], self._q[1], self._q[2], reference.x, reference.y, reference.yaw,
                         ref_cos=reference.cos_yaw, ref_sin=reference.sin_yaw)
         v, omega, _ = corrected_law(e, reference, g['k_1'], g['k_2'], g['boundary_layer'],
                                     g['min_denominator'], e.cos_heading, e.sin_heading)

@@ -19,7 +19,7 @@ import numpy as np
 from nmr_msgs_util.types import ReferenceSample
 from nmr_sim.reference import Reference
 
-from .laws import FrameError, ReferenceStep, frame_error
+from .laws import ReferenceStep, frame_error
 from .plant import BatchPlant
 
 CENTIMETRE = 0.01
@@ -97,11 +97,12 @@ class _Loop:
         self.plant.step(v_d, omega_d, self.dt)
         return v_d, omega_d
 
-    def truth_error(self, k: int) -> FrameError:
-        """Ground truth against the reference at step k (robot frame), for every robot."""
+    def truth_position_error(self, k: int):
+        """(along-track, lateral) error of the ground truth at step k (robot frame), every robot."""
         p = self.plant
         c, s = p.heading_trig()
-        return frame_error(p.x, p.y, p.yaw, self.rx[k], self.ry[k], self.ryaw[k], c, s, self.rcos[k], self.rsin[k])
+        dx, dy = p.x - self.rx[k], p.y - self.ry[k]
+        return c * dx + s * dy, c * dy - s * dx   # as frame_error, without the heading terms
 
 
 def run_batch(law, plant: BatchPlant, reference, duration: float, dt: float = 0.01,
@@ -143,16 +144,16 @@ def summarise_batch(law, plant: BatchPlant, reference, duration: float, dt: floa
     along, lateral, position = np.zeros(N), np.zeros(N), np.zeros(N)
     steady_steps = last_steps = 0
     for k in range(n + 1):
-        e = loop.truth_error(k)
-        error = np.sqrt(e.along_track ** 2 + e.lateral ** 2)
+        along_k, lateral_k = loop.truth_position_error(k)
+        error = np.sqrt(along_k ** 2 + lateral_k ** 2)
         below += error < CENTIMETRE
         if t[k] >= steady_from:
             np.maximum(peak, error, out=peak)
             square += error * error
             steady_steps += 1
         if t[k] >= last_from:
-            along += e.along_track
-            lateral += e.lateral
+            along += along_k
+            lateral += lateral_k
             position += error
             last_steps += 1
         if progress is not None and (k % 100 == 0 or k == n):

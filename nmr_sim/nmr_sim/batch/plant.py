@@ -193,6 +193,7 @@ class BatchPlant:
         tau = p['velocity_time_constant']
         self._ideal = tau == 0.0
         self._all_ideal = bool(self._ideal.all())
+        self._any_ideal = bool(self._ideal.any())
         J = p['wheel_inertia']
         with np.errstate(divide='ignore'):
             stiffness = np.where(self._ideal, 0.0, J / np.where(self._ideal, 1.0, tau))
@@ -421,7 +422,7 @@ class BatchPlant:
             else:
                 w_end, integral = self._wheel_ode(self._w, sp, h, decay, phi1, phi2)
                 mean = integral * (1.0 / h)
-                if self._ideal.any():
+                if self._any_ideal:
                     mean = np.where(self._ideal, sp, mean)
                     w_end = np.where(self._ideal, self._setpoints(v1, w1), w_end)
                 self._w = w_end
