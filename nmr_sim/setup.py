@@ -26,6 +26,7 @@ setup(
             'reference_trajectory = nmr_sim.reference_node:main',
             'demo = nmr_sim.demo:main',
             'sweep = nmr_sim.sweep:main',
+            'monte_carlo = nmr_sim.monte_carlo:main',
             'reproduce = nmr_sim.reproduce:main',
         ],
     },

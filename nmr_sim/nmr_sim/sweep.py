@@ -50,7 +50,7 @@ class SweepError(ValueError):
     """Bad sweep input: reported as one line."""
 
 
-class _Parser(argparse.ArgumentParser):
+class OneLineErrorParser(argparse.ArgumentParser):
     def error(self, message):  # one line, not usage + message
         self.exit(2, f'{self.prog}: error: {message} (see --help)\n')
 
@@ -286,7 +286,7 @@ def _key_values(items: Sequence[str], what: str) -> Dict[str, object]:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    parser = _Parser(prog='sweep', description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = OneLineErrorParser(prog='sweep', description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--controllers', default='geometric_tracker,kanayama_tracker',
                         help=f'comma-separated laws with a batch form ({", ".join(sorted(BATCH_LAWS))})')
     parser.add_argument('--vary', action='append', metavar='NAME=SPEC', help='an axis (repeatable); see above')

@@ -9,7 +9,7 @@ numbers), so differences are the controllers', not the sample's.
 from __future__ import annotations
 
 import time
-from typing import Dict, Mapping, Optional, Sequence
+from typing import Callable, Dict, Mapping, Optional, Sequence
 
 import numpy as np
 
@@ -49,12 +49,16 @@ def monte_carlo(runs: int = 1000, controllers: Sequence[str] = CONTROLLERS,
                 seed: int = 0, settle_time: float = 5.0,
                 perturbations: Mapping[str, tuple] = PERTURBATIONS,
                 initial_error: Sequence[float] = INITIAL_ERROR,
-                gains: Optional[Mapping[str, Mapping[str, object]]] = None) -> Dict[str, object]:
+                gains: Optional[Mapping[str, Mapping[str, object]]] = None,
+                progress: Optional[Callable[[str], Callable[[int, int], None]]] = None) -> Dict[str, object]:
     """Distributions per controller of max position error (after ``settle_time``) and
     share of time below 1 cm, over ``runs`` randomised plants.
 
     ``max_substep`` (default ``dt``: one substep per control step) trades
-    fidelity for speed; the preset's own is 1 ms.
+    fidelity for speed; the preset's own is 1 ms. ``progress(controller)``
+    returns the ``progress(k, n)`` callback of that controller's run.
+    Per controller: wall time, throughput, percentiles and the per-run values
+    (``per_run``: max error and share below 1 cm, run order = draw order).
     """
     if runs < 1:
         raise ValueError('runs must be >= 1')
@@ -74,7 +78,8 @@ def monte_carlo(runs: int = 1000, controllers: Sequence[str] = CONTROLLERS,
         started = time.perf_counter()
         plant = BatchPlant(params, runs, pose, seed=seed, **draws)
         law = batch_law(name, runs, (gains or {}).get(name))
-        s = summarise_batch(law, plant, ref, duration, dt, settle_time)
+        s = summarise_batch(law, plant, ref, duration, dt, settle_time,
+                            progress=progress(name) if progress is not None else None)
         wall = time.perf_counter() - started
         out['controllers'][name] = {
             'wall_s': wall,
@@ -82,5 +87,6 @@ def monte_carlo(runs: int = 1000, controllers: Sequence[str] = CONTROLLERS,
             'max_error_m': {f'p{q}': float(np.percentile(s['max_error_m'], q)) for q in PERCENTILES},
             'share_below_1cm': {f'p{q}': float(np.percentile(s['share_below_1cm'], q)) for q in PERCENTILES},
             'mean_share_below_1cm': float(s['share_below_1cm'].mean()),
+            'per_run': {'max_error_m': s['max_error_m'].tolist(), 'share_below_1cm': s['share_below_1cm'].tolist()},
         }
     return out
