@@ -126,15 +126,22 @@ class BatchGeometric:
         return v_d, omega_d
 
 
-class BatchKanayama:
-    name = 'kanayama_tracker'
+class MemorylessBatchLaw:
+    """Base of the batch laws without state: validated gain arrays, nothing to reset."""
+
+    Gains: type
 
     def __init__(self, n: int, gains: Optional[Mapping[str, object]] = None):
         self.n = n
-        self.gains = gain_arrays(KanayamaGains, n, gains)
+        self.gains = gain_arrays(self.Gains, n, gains)
 
     def reset(self) -> None:
         pass
+
+
+class BatchKanayama(MemorylessBatchLaw):
+    name = 'kanayama_tracker'
+    Gains = KanayamaGains
 
     def compute(self, t, odometry, reference: ReferenceStep):
         g = self.gains
@@ -143,15 +150,9 @@ class BatchKanayama:
                             g['k_x'], g['k_y'], g['k_theta'], e.cos_heading, e.sin_heading)
 
 
-class BatchSmc:
+class BatchSmc(MemorylessBatchLaw):
     name = 'smc_tracker'
-
-    def __init__(self, n: int, gains: Optional[Mapping[str, object]] = None):
-        self.n = n
-        self.gains = gain_arrays(SmcTrackerGains, n, gains)
-
-    def reset(self) -> None:
-        pass
+    Gains = SmcTrackerGains
 
     def compute(self, t, odometry, reference: ReferenceStep):
         g = self.gains
