@@ -206,8 +206,13 @@ class BatchPlant:
         self._all_friction = bool(self._friction.all())
         self._noisy = p['wheel_speed_noise'] > 0.0
         self._any_noise = bool(self._noisy.any())
-        self._limit_v = p['accel_limit_v'] > 0.0
-        self._limit_w = p['accel_limit_omega'] > 0.0
+        # the body-velocity command path runs on (2, N) arrays: rows (v, omega)
+        self._accel_limit = np.stack((p['accel_limit_v'], p['accel_limit_omega']))
+        self._rate_limited = self._accel_limit > 0.0
+        self._all_rate_limited = bool(self._rate_limited.all())
+        self._any_rate_limited = bool(self._rate_limited.any())
+        self._deadband_width = np.stack((p['deadband_linear'], p['deadband_angular']))
+        self._any_deadband = bool((self._deadband_width > 0.0).any())
         self._cache: Dict[float, tuple] = {}
         r, b = p['wheel_radius'], p['track_width']
         self._half_track = 0.5 * b
@@ -227,10 +232,6 @@ class BatchPlant:
         self._cw_r = np.stack((r_truth_r / b, r_odom / b_odom))
         self._fast_capable = self._ideal & ~self._noisy
         self._fast_capable_any = bool(self._fast_capable.any())
-        self._deadband_v = bool((p['deadband_linear'] > 0.0).any())
-        self._deadband_w = bool((p['deadband_angular'] > 0.0).any())
-        self._uniform = {name: (bool(mask.all()), bool(mask.any())) for name, mask in (
-            ('limit_v', self._limit_v), ('limit_w', self._limit_w))}
         self.reset()
 
     def reset(self, seed: int | None = None) -> None:
@@ -245,8 +246,7 @@ class BatchPlant:
         self._position = np.repeat((start[0] + 1j * start[1])[None, :], 2, axis=0)
         self._yaw = np.repeat(start[2][None, :], 2, axis=0)
         self._reanchor()
-        self._set_v = np.zeros(n)
-        self._set_w = np.zeros(n)
+        self._set = np.zeros((2, n))     # rate-limited body velocity setpoint (v, omega)
         self._w = np.zeros((2, n))       # loop wheel speeds (left, right), rad/s
         self._noise = np.zeros((2, n))   # wheel speed disturbance, rad/s
 
@@ -265,21 +265,20 @@ class BatchPlant:
             corr = self.p['wheel_noise_correlation_time']
             n_decay = np.exp(-h / corr)
             kick = self.p['wheel_speed_noise'] * np.sqrt(-np.expm1(-2.0 * h / corr))
-            hit = (n_sub, h, decay, phi1, phi2, n_decay, kick,
-                   self.p['accel_limit_v'] * h, self.p['accel_limit_omega'] * h)
+            hit = (n_sub, h, decay, phi1, phi2, n_decay, kick, self._accel_limit * h)
             self._cache[dt] = hit
         return hit
 
-    def _setpoints(self, v, omega):
-        """Wheel setpoints (2, N) with the motor limit."""
-        half = omega * self._half_track
-        sp = np.stack((v - half, v + half))
+    def _setpoints(self, body):
+        """Wheel setpoints (2, N) of body velocities (2, N) = (v, omega), with the motor limit."""
+        half = body[1] * self._half_track
+        sp = np.stack((body[0] - half, body[0] + half))
         sp *= self._inv_radius
         if not self._any_wheel_limit:
             return sp
         limit = self._wheel_limit
         if self.scale_mode:
-            peak = np.maximum(np.abs(sp[0]), np.abs(sp[1]))
+            peak = np.abs(sp).max(axis=0)
             with np.errstate(divide='ignore', invalid='ignore'):
                 scale = np.minimum(limit / peak, 1.0)     # 1 unless peak > limit (x 1.0 is exact)
             if not self._all_wheel_limit:
@@ -383,48 +382,42 @@ class BatchPlant:
         dt = float(dt)
         if not math.isfinite(dt) or dt <= 0.0:
             raise ValueError(f'dt must be finite and > 0, got {dt!r}')
-        v_cmd = _command(v_cmd, self.n)
-        omega_cmd = _command(omega_cmd, self.n)
-        if not math.isfinite(v_cmd.sum() + omega_cmd.sum()):
+        command = np.stack((_command(v_cmd, self.n), _command(omega_cmd, self.n)))
+        if not math.isfinite(command.sum()):
             raise ValueError('non-finite velocity command')
-        target_v = _deadband(v_cmd, p['deadband_linear'], self._deadband_v)
-        target_w = _deadband(omega_cmd, p['deadband_angular'], self._deadband_w)
+        target = _deadband(command, self._deadband_width, self._any_deadband)
 
         if self._fast_capable_any:
-            fast = self._fast_capable & (~self._limit_v | (self._set_v == target_v)) \
-                & (~self._limit_w | (self._set_w == target_w))
+            fast = self._fast_capable & (~self._rate_limited | (self._set == target)).all(axis=0)
             all_fast = bool(fast.all())
             any_fast = all_fast or bool(fast.any())
         else:
             all_fast = any_fast = False
         if any_fast:
             start = None if all_fast else (self._position.copy(), self._yaw, self._heading, self._since_anchor)
-            w_fast = self._setpoints(target_v, target_w)
+            w_fast = self._setpoints(target)
             self._advance_poses(w_fast, dt)
             if all_fast:
-                self._set_v, self._set_w, self._w = target_v, target_w, w_fast
+                self._set, self._w = target, w_fast
                 return
             fast_state = self._position, self._yaw, self._heading
             self._position, self._yaw, self._heading, self._since_anchor = start
 
-        n_sub, h, decay, phi1, phi2, n_decay, kick, step_v, step_w = self._constants(dt)
-        lv_all, lv_any = self._uniform['limit_v']
-        lw_all, lw_any = self._uniform['limit_w']
+        n_sub, h, decay, phi1, phi2, n_decay, kick, max_delta = self._constants(dt)
         for _ in range(n_sub):
-            v0, w0 = self._set_v, self._set_w
-            v1, v_mid = _rate_limited(v0, target_v, step_v, self._limit_v, lv_all, lv_any)
-            w1, w_mid = _rate_limited(w0, target_w, step_w, self._limit_w, lw_all, lw_any)
-            self._set_v, self._set_w = v1, w1
-            sp = self._setpoints(v_mid, w_mid)
+            end, mid = _rate_limited(self._set, target, max_delta, self._rate_limited,
+                                     self._all_rate_limited, self._any_rate_limited)
+            self._set = end
+            sp = self._setpoints(mid)
             if self._all_ideal:
                 mean = sp
-                self._w = self._setpoints(v1, w1)
+                self._w = self._setpoints(end)
             else:
                 w_end, integral = self._wheel_ode(self._w, sp, h, decay, phi1, phi2)
                 mean = integral * (1.0 / h)
                 if self._any_ideal:
                     mean = np.where(self._ideal, sp, mean)
-                    w_end = np.where(self._ideal, self._setpoints(v1, w1), w_end)
+                    w_end = np.where(self._ideal, self._setpoints(end), w_end)
                 self._w = w_end
             if self._any_noise:
                 n0 = self._noise
@@ -437,8 +430,7 @@ class BatchPlant:
             self._position = np.where(fast, fast_state[0], self._position)
             self._yaw = np.where(fast, fast_state[1], self._yaw)
             self._heading = np.where(fast, fast_state[2], self._heading)
-            self._set_v = np.where(fast, target_v, self._set_v)
-            self._set_w = np.where(fast, target_w, self._set_w)
+            self._set = np.where(fast, target, self._set)
             self._w = np.where(fast, w_fast, self._w)
 
     # ------------------------------------------------------------ outputs
