@@ -66,3 +66,27 @@ def test_three_lockstep_robots_without_cross_talk(domain_id, tmp_path):
         lo, hi = robot['x_range']
         assert (k - 1) * 5.0 - 1.5 < lo < hi < (k - 1) * 5.0 + 1.5
     assert result['per_robot_steps_per_s_min'] > 5
+
+
+def test_eleven_robots_past_the_32_participant_discovery_limit(domain_id, tmp_path):
+    # 44 processes in one domain. With rmw_fastrtps' LOCALHOST defaults a participant
+    # announces itself to the first 32 participant ports only, so participants 33+ never
+    # discover one another; 12 of them among 11 robots means two of one robot, whose loop
+    # then never closes (9 robots, 4 of 36, passed without the fix).
+    # The fleet loads fastdds_many_participants.xml above 32 processes.
+    n, duration = 11, 3.0
+    assert 4 * n - 32 > n
+    base = Scenario(controller='geometric_tracker', trajectory='circle', preset='paper_deadband',
+                    lockstep=True, duration=duration)
+    result = run_fleet(n, base, domain_id, tmp_path, timeout=240.0)
+    assert cross_talk_problems(result) == []
+    expected = round(duration * 100) + 1
+    for k, robot in enumerate(result['robots'], 1):
+        assert robot['namespace'] == f'/robot{k}'
+        # every node did its work: no error exit (a negative code is our own signal, for a
+        # node that hung in Fast DDS's teardown after its bag was closed or its run done)
+        assert all(code <= 0 for code in robot['exit_codes'].values()), robot['exit_codes']
+        assert 0.95 * expected <= robot['ground_truth_steps'] <= expected, (k, robot['ground_truth_steps'])
+        lo, hi = robot['x_range']
+        assert (k - 1) * 5.0 - 1.5 < lo <= hi < (k - 1) * 5.0 + 1.5
+    assert result['per_robot_steps_per_s_min'] > 2

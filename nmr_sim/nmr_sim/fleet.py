@@ -38,6 +38,8 @@ from nmr_sim.process_runner import NodeSpec, ProcessGroup, allocate_domain
 from nmr_sim.scenario import Scenario, closed_loop_nodes
 
 PLANT = 'diff_drive_sim'
+PLANT_DONE = ']: done: simulated '  # node_main's log line of a Completed plant
+PLANT_EXIT_GRACE_S = 15.0  # after that line, for its own clean exit
 
 
 def robot_namespace(k: int) -> str:
@@ -88,19 +90,33 @@ def _metrics(run, settle_time: float) -> Dict[str, float]:
         return tracking_metrics(run, settle_time=0.0)
 
 
-def _interrupt_all(groups, timeout: float = 10.0) -> None:
-    """One SIGINT to every live process of every group, then wait (shared deadline) for them
-    to exit, so the groups' own stop_all only has to reap (a second SIGINT would cut a
-    clean shutdown short)."""
+def _stop_all_at_once(groups, timeout: float = 20.0, abort_wait: float = 2.0) -> None:
+    """Stop every live process of every group together: one SIGINT each, a shared deadline
+    for a clean exit, then SIGABRT (a node's faulthandler logs where it hangs) and SIGKILL
+    to what is left, so the groups' own stop_all only reaps. (A second SIGINT would cut a
+    clean shutdown short; and one group after the other, each with its own deadline, took
+    minutes when several nodes hung in Fast DDS's endpoint teardown.)"""
     procs = [p for g in groups for p in g.processes.values() if p.poll() is None]
-    for proc in procs:
-        try:
-            os.killpg(proc.pid, signal.SIGINT)
-        except ProcessLookupError:
-            pass
-    deadline = time.monotonic() + timeout
-    while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
-        time.sleep(0.05)  # waiting for child processes to exit
+    for sig, wait in ((signal.SIGINT, timeout), (signal.SIGABRT, abort_wait), (signal.SIGKILL, 0.0)):
+        for proc in procs:
+            if proc.poll() is None:
+                try:
+                    os.killpg(proc.pid, sig)
+                except ProcessLookupError:
+                    pass
+        deadline = time.monotonic() + wait
+        while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
+            time.sleep(0.05)  # waiting for child processes to exit
+        procs = [p for p in procs if p.poll() is None]
+        if not procs:
+            return
+
+
+def _plant_done(group: ProcessGroup) -> bool:
+    """The plant logged its Completed line (node_main: "done: simulated ..."): it has
+    simulated its duration and flushed its last samples to the recorder, even if it then
+    hangs in rclpy's destroy_node (seen in Fast DDS 2.14 with 80 processes)."""
+    return PLANT_DONE in group.log(PLANT)
 
 
 def _cpu_seconds(pid: int) -> Optional[float]:
@@ -146,33 +162,54 @@ def run_fleet(n: int, base: Scenario, domain_id: int, work_dir: Path, timeout: f
                 Path(get_package_share_directory('nmr_sim')) / 'config' / 'fastdds_many_participants.xml')
         groups = [stack.enter_context(ProcessGroup(domain_id, work_dir / 'logs' / f'robot{k}', env))
                   for k in range(1, n + 1)]
-        # on any exit: SIGINT to every robot's processes at once (runs before the groups' own
+        # on any exit: stop every robot's processes at once (runs before the groups' own
         # stop_all, which then only reaps), instead of one group after the other
-        stack.callback(_interrupt_all, groups)
+        stack.callback(_stop_all_at_once, groups)
         for group, s in zip(groups, scenarios):
             for spec in robot_nodes(s, own_clock):
                 group.start(spec)
         deadline = time.monotonic() + timeout
         cpu: List[Dict[str, float]] = [{} for _ in groups]
-        while any(g.processes[PLANT].poll() is None for g in groups):
+        done = [False] * n
+        done_logged_at: List[Optional[float]] = [None] * n
+        next_log_check = 0.0
+        while not all(done):
             for k, g in enumerate(groups):
                 for name, proc in g.processes.items():
                     seconds = _cpu_seconds(proc.pid)
                     if seconds is not None:
                         cpu[k][name] = seconds
             if time.monotonic() > deadline:
-                raise NmrError(f'fleet of {n} did not finish within {timeout} s; logs in {work_dir / "logs"}')
+                raise NmrError(f'fleet of {n} did not finish within {timeout} s '
+                               f'(robots not done: {[k + 1 for k in range(n) if not done[k]]}); '
+                               f'logs in {work_dir / "logs"}')
             for k, g in enumerate(groups, 1):
                 for name, proc in g.processes.items():
-                    if name != PLANT and proc.poll() is not None:
+                    if proc.poll() is not None and (name != PLANT or (proc.returncode != 0 and not _plant_done(g))):
                         raise NmrError(f'robot{k}/{name} exited early (code {proc.returncode}):\n'
                                        + '\n'.join(g.log(name).splitlines()[-15:]))
+            now = time.monotonic()
+            check_logs = now >= next_log_check
+            for k, g in enumerate(groups):
+                # a plant is done when it exits, or when it logged completion but has not
+                # exited PLANT_EXIT_GRACE_S later: hung in its DDS teardown (it is stopped
+                # with the rest below)
+                if done_logged_at[k] is None and check_logs and _plant_done(g):
+                    done_logged_at[k] = now
+                done[k] = done[k] or g.processes[PLANT].poll() is not None or (
+                    done_logged_at[k] is not None and now - done_logged_at[k] > PLANT_EXIT_GRACE_S)
+            if check_logs:
+                next_log_check = now + 0.5
             time.sleep(0.05)  # polling child processes, not synchronising on ROS
-        _interrupt_all(groups)
+        _stop_all_at_once(groups)
         codes = [g.stop_all() for g in groups]
     wall = time.monotonic() - started
-    for k, c in enumerate(codes, 1):
+    hung_in_shutdown = []
+    for k, (g, c) in enumerate(zip(groups, codes), 1):
         if c[PLANT] != 0:
+            if c[PLANT] < 0 and _plant_done(g):
+                hung_in_shutdown.append(k)  # completed, then stopped by a signal: the data is all there
+                continue
             raise NmrError(f'robot{k}: the plant failed (code {c[PLANT]}):\n'
                            + (work_dir / 'logs' / f'robot{k}' / f'{PLANT}.log').read_text()[-2000:])
     robots = []
@@ -195,7 +232,8 @@ def run_fleet(n: int, base: Scenario, domain_id: int, work_dir: Path, timeout: f
             })
         robots.append(entry)
     result: Dict[str, object] = {'robots_n': n, 'lockstep': base.lockstep, 'rate_hz': base.rate,
-                                 'duration_s': base.duration, 'wall_s': wall, 'robots': robots}
+                                 'duration_s': base.duration, 'wall_s': wall, 'robots': robots,
+                                 'plants_stopped_after_done': hung_in_shutdown}
     if record:
         rates = [r['rate'] for r in robots]
         first, last = min(r['first_s'] for r in rates), max(r['last_s'] for r in rates)
@@ -225,6 +263,10 @@ def cross_talk_problems(result: Dict[str, object], spacing: float = 5.0, radius_
     return problems
 
 
+def _terminate(signum, frame) -> None:
+    raise KeyboardInterrupt  # unwinds run_fleet, whose exit stops every process
+
+
 def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = argparse.ArgumentParser(prog='fleet', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -240,6 +282,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     opts = parser.parse_args(argv)
     base = Scenario(controller=opts.controller, trajectory=opts.trajectory, preset=opts.preset,
                     lockstep=not opts.real_time, rate=opts.rate, duration=opts.duration)
+    # SIGTERM (a CI timeout, `timeout`) must stop the robots too, not orphan 4 n processes
+    signal.signal(signal.SIGTERM, _terminate)
     try:
         with allocate_domain(opts.domain) as domain:
             result = run_fleet(opts.robots, base, domain, Path(opts.out),
@@ -247,11 +291,17 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except NmrError as exc:
         print(f'fleet: error: {exc}', file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print('fleet: interrupted; every robot process stopped', file=sys.stderr)
+        return 130
     problems = cross_talk_problems(result)
     Path(opts.out, 'fleet.json').write_text(json.dumps(result, indent=1, default=str) + '\n')
     print(f'fleet: {opts.robots} robots, wall {result["wall_s"]:.1f} s, per robot '
           f'{result["per_robot_steps_per_s_mean"]:.0f} steps/s, all robots {result["aggregate_steps_per_s"]:.0f} steps/s')
     print('cross-talk: ' + ('none' if not problems else '; '.join(problems)))
+    if result['plants_stopped_after_done']:
+        print(f'note: the plants of robots {result["plants_stopped_after_done"]} completed but hung in '
+              'their DDS shutdown and were stopped by a signal')
     return 0 if not problems else 1
 
 
