@@ -15,7 +15,8 @@ Sections (each figure with a ratio against a baseline measured in the same run):
   fleet              N namespaced lockstep robots, each on its own clock  (baseline: N = 1)
 
 Timings are wall-clock on a shared machine: other processes make them noisy.
-``--quick`` runs a reduced set (about a minute); the default takes about 3 minutes.
+``--quick`` runs a reduced set (about a minute); the default takes about 10 minutes (the
+20-robot fleet alone about 4).
 """
 from __future__ import annotations
 
@@ -273,8 +274,9 @@ def bench_fleet(t: Table, work: Path, sizes, duration: float, base_rate=None):
         t.add('fleet', f'N = {n:>2} ({4 * n} processes), all robots', agg, 'steps/s', agg / base_rate, 'N = 1')
         t.add('fleet', f'N = {n:>2}, per robot (mean / min)',
               f'{result["per_robot_steps_per_s_mean"]:.0f}/{result["per_robot_steps_per_s_min"]:.0f}', 'steps/s')
-        t.add('fleet', f'N = {n:>2}, cross-talk / wall incl. start-up',
-              f'{"none" if not problems else len(problems)} / {time.monotonic() - started:.0f} s', '')
+        stopped = len(result.get('plants_stopped_after_done', []))
+        t.add('fleet', f'N = {n:>2}, cross-talk / wall incl. start-up / hung plants',
+              f'{"none" if not problems else len(problems)} / {time.monotonic() - started:.0f} s / {stopped}', '')
     return scaling
 
 
@@ -282,12 +284,12 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--quick', action='store_true', help='reduced set, about a minute')
     parser.add_argument('--no-dds', action='store_true', help='cores and batch only (no node processes)')
-    parser.add_argument('--fleet', default=None, help='comma-separated fleet sizes (default 1,5; quick 1,3; 20 robots = 80 processes takes minutes: --fleet 1,5,20)')
+    parser.add_argument('--fleet', default=None, help='comma-separated fleet sizes (default 1,5,10,20; quick 1,3); 20 robots = 80 processes take about 4 minutes')
     parser.add_argument('--fleet-duration', type=float, default=None, help='simulated s per fleet robot')
     parser.add_argument('--json', default=None, help='also write all figures to this JSON file')
     parser.add_argument('--keep', default=None, help='keep bags and logs in this directory')
     opts = parser.parse_args(argv)
-    sizes = [int(n) for n in (opts.fleet or ('1,3' if opts.quick else '1,5')).split(',')]
+    sizes = [int(n) for n in (opts.fleet or ('1,3' if opts.quick else '1,5,10,20')).split(',')]
     fleet_duration = opts.fleet_duration or (5.0 if opts.quick else 6.0)
     cores = os.cpu_count()
     try:
