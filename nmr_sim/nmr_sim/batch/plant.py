@@ -46,7 +46,8 @@ NUMERIC = tuple(f.name for f in dataclasses.fields(PlantParams)
 class Odometry(NamedTuple):
     """What a batch controller reads per step: odometry pose (m, m, rad), the heading's
     cos and sin (carried by the plant, so the law needs no trigonometric call) and the
-    yaw rate (rad/s); each of shape (N,)."""
+    yaw rate (rad/s); each of shape (N,). ``BatchPlant.measure_pose`` (a pose sensor) fills
+    x, y, yaw only; the other fields are None."""
 
     x: np.ndarray
     y: np.ndarray
