@@ -15,8 +15,8 @@ Sections (each figure with a ratio against a baseline measured in the same run):
   fleet              N namespaced lockstep robots, each on its own clock  (baseline: N = 1)
 
 Timings are wall-clock on a shared machine: other processes make them noisy.
-``--quick`` runs a reduced set (about a minute); the default takes about 10 minutes (the
-20-robot fleet alone about 4).
+``--quick`` runs a reduced set (about a minute); the default takes about 6 minutes (the
+20-robot fleet alone about 3.5).
 """
 from __future__ import annotations
 
@@ -284,7 +284,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--quick', action='store_true', help='reduced set, about a minute')
     parser.add_argument('--no-dds', action='store_true', help='cores and batch only (no node processes)')
-    parser.add_argument('--fleet', default=None, help='comma-separated fleet sizes (default 1,5,10,20; quick 1,3); 20 robots = 80 processes take about 4 minutes')
+    parser.add_argument('--fleet', default=None, help='comma-separated fleet sizes (default 1,5,10,20; quick 1,3); 20 robots = 80 processes take about 3.5 minutes')
     parser.add_argument('--fleet-duration', type=float, default=None, help='simulated s per fleet robot')
     parser.add_argument('--json', default=None, help='also write all figures to this JSON file')
     parser.add_argument('--keep', default=None, help='keep bags and logs in this directory')
