@@ -20,7 +20,7 @@ from typing import Dict, Optional, Sequence
 
 from nmr_sim.batch import BATCH_LAWS
 from nmr_sim.batch.montecarlo import CONTROLLERS, INITIAL_ERROR, PERTURBATIONS, monte_carlo
-from nmr_sim.sweep import OneLineErrorParser, progress_bar
+from nmr_sim.cli import OneLineErrorParser, progress_bar
 
 __doc__ = __doc__.format(
     perturbations=', '.join(f'{k} {lo:g} .. {hi:g}' for k, (lo, hi) in PERTURBATIONS.items()),

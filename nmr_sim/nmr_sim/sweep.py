@@ -38,6 +38,7 @@ from nmr_controllers.interface import law_class
 from nmr_msgs_util.types import ReferenceSample
 from nmr_sim.batch import BATCH_LAWS, BatchPlant, batch_law, summarise_batch
 from nmr_sim.batch.plant import NUMERIC as PLANT_FIELDS
+from nmr_sim.cli import OneLineErrorParser, progress_bar
 from nmr_sim.plant import params_from_preset
 from nmr_sim.reference import make_reference
 
@@ -48,11 +49,6 @@ METRICS = ('steady_position_error_m', 'steady_along_track_m', 'steady_lateral_m'
 
 class SweepError(ValueError):
     """Bad sweep input: reported as one line."""
-
-
-class OneLineErrorParser(argparse.ArgumentParser):
-    def error(self, message):  # one line, not usage + message
-        self.exit(2, f'{self.prog}: error: {message} (see --help)\n')
 
 
 def parse_axis(text: str, random: bool):
@@ -143,25 +139,6 @@ def reference_arrays(opts, points: Dict[str, np.ndarray], t: np.ndarray, n: int)
     fields = ReferenceSample.__dataclass_fields__
     return ReferenceSample(*(np.column_stack([np.broadcast_to(getattr(columns[float(v)], f), t.shape)
                                               for v in points['v_ref']]) for f in fields))
-
-
-def progress_bar(label: str, enabled: bool):
-    started = time.monotonic()
-    shown = [-1]
-
-    def show(k: int, n: int) -> None:
-        percent = int(100 * k / max(n, 1))
-        if not enabled or (percent == shown[0] and k != n):
-            return
-        shown[0] = percent
-        width = 30
-        done = int(width * k / max(n, 1))
-        sys.stderr.write(f'\r{label:<20} [{"#" * done}{"." * (width - done)}] {100 * k / max(n, 1):5.1f}% '
-                         f'{time.monotonic() - started:5.1f} s')
-        if k == n:
-            sys.stderr.write('\n')
-        sys.stderr.flush()
-    return show
 
 
 def run_sweep(opts) -> Dict[str, object]:

@@ -173,7 +173,7 @@ def test_hgo_guard_resets_only_the_robot_whose_measurement_jumps():
     # measurement jumps 2 m at step 50 (> divergence_threshold 1 m): only its observer resets
     from nmr_msgs_util.types import ReferenceSample, RobotState
     from nmr_sim.batch.laws import ReferenceStep
-    from nmr_sim.batch.plant import Odometry
+    from nmr_sim.batch.plant import Pose
     law = batch_law('hgo_smc_tracker', 3)
     singles = [HgoSmcTracker() for _ in range(3)]
     law.reset()
@@ -184,7 +184,7 @@ def test_hgo_guard_resets_only_the_robot_whose_measurement_jumps():
             x[1] += 2.0
         y, yaw = np.array([0.01, -0.01, 0.0]), np.array([0.02, 0.0, -0.03])
         ref = ReferenceSample(0.5 * t, 0.0, 0.0, 0.5, 0.0, 0.0, 0.0)
-        v, w = law.compute(t, Odometry(x, y, yaw, None, None, None),
+        v, w = law.compute(t, Pose(x, y, yaw),
                            ReferenceStep(ref.x, ref.y, ref.yaw, 1.0, 0.0, ref.v, ref.omega, ref.v_dot))
         resets = []
         for i, single in enumerate(singles):

@@ -9,7 +9,7 @@ runs on the estimate. All robots share the step times, so a gap above
 ``max_dt`` re-initialises all of them; the divergence guard acts per robot.
 
 Differences from the scalar law, both outside what the batch can produce:
-no non-finite-measurement branch (the batch plant's odometry is finite) and
+no non-finite-measurement branch (the batch plant's pose sensor is finite) and
 no diagnostics. Like the node it reads the pose sensor alone
 (``BatchPlant.measure_pose``, noisy when the plant's pose noise is set).
 """
@@ -34,7 +34,6 @@ class BatchHgoSmc:
         self.n = n
         self.gains = gain_arrays(HgoSmcGains, n, gains)
         self._transitions: Dict[float, Tuple[np.ndarray, ...]] = {}
-        self.resets = np.zeros(n, dtype=int)
         self.reset()
 
     def reset(self) -> None:
@@ -107,9 +106,10 @@ class BatchHgoSmc:
             self._initialise(t, z, bad)
             self.resets += bad
 
-    def compute(self, t, odometry, reference: ReferenceStep):
+    def compute(self, t, pose, reference: ReferenceStep):
+        """``pose``: the plant's ``measure_pose()`` (this law's ``measurement`` is 'pose')."""
         g = self.gains
-        measured = np.stack((odometry.x, odometry.y, odometry.yaw))
+        measured = np.stack((pose.x, pose.y, pose.yaw))
         self._observe(t, measured)
         self._last_t = t
         # the unwrapped yaw estimate: frame_error wraps the heading error itself

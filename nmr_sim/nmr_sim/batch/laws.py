@@ -2,8 +2,8 @@
 
 ``batch_law(name, n, gains)`` returns an object with ``reset()`` and
 ``compute(t, odometry, reference) -> (v_d, omega_d)`` on (N,) arrays, where
-``odometry`` is the plant's ``Odometry`` (``measure_pose()`` for a law whose
-``measurement`` is 'pose', as in the nodes) and ``reference`` a
+``odometry`` is the plant's ``Odometry`` (its ``Pose`` from ``measure_pose()``
+for a law whose ``measurement`` is 'pose', as in the nodes) and ``reference`` a
 ``ReferenceStep`` (fields scalars or (N,)). The math is the one function
 each law module exports (``geometric_law``, ``kanayama_law``,
 ``corrected_law`` / ``published_law``), shared with the scalar ``compute``;

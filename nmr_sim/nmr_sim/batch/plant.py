@@ -46,8 +46,7 @@ NUMERIC = tuple(f.name for f in dataclasses.fields(PlantParams)
 class Odometry(NamedTuple):
     """What a batch controller reads per step: odometry pose (m, m, rad), the heading's
     cos and sin (carried by the plant, so the law needs no trigonometric call) and the
-    yaw rate (rad/s); each of shape (N,). ``BatchPlant.measure_pose`` (a pose sensor) fills
-    x, y, yaw only; the other fields are None."""
+    yaw rate (rad/s); each of shape (N,)."""
 
     x: np.ndarray
     y: np.ndarray
@@ -55,6 +54,14 @@ class Odometry(NamedTuple):
     cos_yaw: np.ndarray
     sin_yaw: np.ndarray
     omega: np.ndarray
+
+
+class Pose(NamedTuple):
+    """What an output-feedback batch controller reads: a measured pose (m, m, rad), each (N,)."""
+
+    x: np.ndarray
+    y: np.ndarray
+    yaw: np.ndarray
 
 
 def stack_params(params: Union[PlantParams, Sequence[PlantParams]], n: int | None = None,
@@ -363,10 +370,10 @@ class BatchPlant:
         return Odometry(self.odom_x.copy(), self.odom_y.copy(), self.odom_yaw.copy(),
                         self._heading.real[1].copy(), self._heading.imag[1].copy(), self.odom_omega)
 
-    def measure_pose(self) -> Odometry:
+    def measure_pose(self) -> Pose:
         """A pose sensor, as ``DiffDrivePlant.measure_pose``: true pose + N(0, pose_noise_position)
         on x, y and N(0, pose_noise_yaw) on yaw (wrapped), drawn as ``standard_normal((N, 3))``
-        from the measurement stream. Pose only: cos_yaw, sin_yaw and omega are None."""
+        from the measurement stream."""
         p = self.p
         x, y, yaw = self.x.copy(), self.y.copy(), self.yaw.copy()
         if (p['pose_noise_position'] > 0.0).any() or (p['pose_noise_yaw'] > 0.0).any():
@@ -374,7 +381,7 @@ class BatchPlant:
             x += p['pose_noise_position'] * noise[0]
             y += p['pose_noise_position'] * noise[1]
             yaw = wrap(yaw + p['pose_noise_yaw'] * noise[2])
-        return Odometry(x, y, yaw, None, None, None)
+        return Pose(x, y, yaw)
 
     # --------------------------------------------------------------- step
     def step(self, v_cmd, omega_cmd, dt: float) -> None:
