@@ -58,6 +58,11 @@ class FrameError(NamedTuple):
     sin_heading: np.ndarray
 
 
+def to_robot_frame(dx, dy, cos_yaw, sin_yaw):
+    """(along-track, lateral) of a world-frame offset (dx, dy) seen from heading (cos, sin)."""
+    return cos_yaw * dx + sin_yaw * dy, cos_yaw * dy - sin_yaw * dx
+
+
 def frame_error(x, y, yaw, ref_x, ref_y, ref_yaw, cos_yaw=None, sin_yaw=None,
                 ref_cos=None, ref_sin=None) -> FrameError:
     """Robot-frame error of arrays; cos/sin of yaw and ref_yaw are computed when not given."""
@@ -65,9 +70,8 @@ def frame_error(x, y, yaw, ref_x, ref_y, ref_yaw, cos_yaw=None, sin_yaw=None,
         cos_yaw, sin_yaw = np.cos(yaw), np.sin(yaw)
     if ref_cos is None:
         ref_cos, ref_sin = np.cos(ref_yaw), np.sin(ref_yaw)
-    dx = x - ref_x
-    dy = y - ref_y
-    return FrameError(cos_yaw * dx + sin_yaw * dy, cos_yaw * dy - sin_yaw * dx, wrap(yaw - ref_yaw),
+    along_track, lateral = to_robot_frame(x - ref_x, y - ref_y, cos_yaw, sin_yaw)
+    return FrameError(along_track, lateral, wrap(yaw - ref_yaw),
                       cos_yaw * ref_cos + sin_yaw * ref_sin, sin_yaw * ref_cos - cos_yaw * ref_sin)
 
 

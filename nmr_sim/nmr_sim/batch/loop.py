@@ -19,7 +19,7 @@ import numpy as np
 from nmr_msgs_util.types import ReferenceSample
 from nmr_sim.reference import Reference
 
-from .laws import ReferenceStep, frame_error
+from .laws import ReferenceStep, frame_error, to_robot_frame
 from .plant import BatchPlant
 
 CENTIMETRE = 0.01
@@ -101,8 +101,7 @@ class _Loop:
         """(along-track, lateral) error of the ground truth at step k (robot frame), every robot."""
         p = self.plant
         c, s = p.heading_trig()
-        dx, dy = p.x - self.rx[k], p.y - self.ry[k]
-        return c * dx + s * dy, c * dy - s * dx   # as frame_error, without the heading terms
+        return to_robot_frame(p.x - self.rx[k], p.y - self.ry[k], c, s)   # frame_error without heading
 
 
 def run_batch(law, plant: BatchPlant, reference, duration: float, dt: float = 0.01,
