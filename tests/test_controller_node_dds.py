@@ -162,9 +162,12 @@ def test_killed_controller_stops_the_robot_within_cmd_vel_timeout(nodes, probe):
     real_time_loop(nodes, cmd_vel_timeout=cmd_timeout)
     truth = probe.subscribe(Odometry, 'ground_truth', 200)
     cmds = probe.subscribe(TwistStamped, 'cmd_vel', 200)
-    # the circle ramps up from 2 s to 4 s: wait until the robot drives
-    assert probe.collect(truth, lambda ms: bool(ms) and truth.messages[-1].twist.twist.linear.x > 0.5,
-                         timeout=30.0)
+    # the circle ramps up from 2 s to 4 s: wait until the robot drives, and until the
+    # probe's cmd_vel reader has matched the controller (discovery of the two topics
+    # completes independently: under load the kill could otherwise come first)
+    assert probe.spin_until(lambda: len(cmds) >= 5 and bool(truth.messages)
+                            and truth.messages[-1].twist.twist.linear.x > 0.5, timeout=30.0), \
+        f'{len(truth)} ground_truth and {len(cmds)} cmd_vel messages after 30 s'
     nodes.check_alive()
     killed = probe.now_ns() * NS
     nodes.stop('controller', sig=signal.SIGKILL)
