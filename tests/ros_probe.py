@@ -37,6 +37,7 @@ class Inbox:
 
     def __init__(self):
         self.items: List[Tuple[float, object]] = []
+        self.subscription = None  # set by Probe.subscribe
 
     def __call__(self, msg) -> None:
         self.items.append((time.monotonic(), msg))
@@ -98,7 +99,7 @@ class Probe:
 
     def subscribe(self, msg_type, topic: str, qos=10) -> Inbox:
         inbox = Inbox()
-        self.node.create_subscription(msg_type, topic, inbox, qos)
+        inbox.subscription = self.node.create_subscription(msg_type, topic, inbox, qos)
         return inbox
 
     # -- waiting ------------------------------------------------------------
@@ -134,6 +135,12 @@ class Probe:
     def wait_for_publishers(self, topic: str, count: int = 1, timeout: float = DEFAULT_TIMEOUT) -> None:
         ok = self.spin_until(lambda: self.node.count_publishers(topic) >= count, timeout)
         assert ok, f'{topic}: {self.node.count_publishers(topic)} publishers after {timeout} s'
+
+    def wait_until_matched(self, inbox: Inbox, count: int = 1, timeout: float = DEFAULT_TIMEOUT) -> None:
+        """Until ``inbox``'s reader has matched ``count`` writers (graph discovery is not enough)."""
+        sub = inbox.subscription
+        ok = self.spin_until(lambda: sub.get_publisher_count() >= count, timeout)
+        assert ok, f'{sub.topic_name}: {sub.get_publisher_count()} matched publishers after {timeout} s'
 
     def wait_for_messages(self, inbox: Inbox, count: int = 1, timeout: float = DEFAULT_TIMEOUT,
                           every=None, period: float = 0.02) -> None:

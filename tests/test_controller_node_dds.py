@@ -184,7 +184,8 @@ def test_killed_controller_stops_the_robot_within_cmd_vel_timeout(nodes, probe):
     # and within the timeout + one plant period + a load margin of the kill
     assert lag < cmd_timeout + 1.0 / rate + 0.45  # unloaded: -0.03..+0.01 s
     probe.spin_for(0.2)
-    assert all(m.twist.twist.linear.x == 0.0 for m in truth.since(time.monotonic() - 0.15))
+    last = truth.since(time.monotonic() - 0.15)
+    assert len(last) >= 5 and all(m.twist.twist.linear.x == 0.0 for m in last)  # 100 Hz: ~15
     assert nodes.processes['diff_drive_sim'].poll() is None  # the plant runs on, stopped
 
 

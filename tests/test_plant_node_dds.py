@@ -66,7 +66,7 @@ def test_cmd_vel_timeout_stops_the_robot(nodes, probe):
     print(f'cmd_vel timeout {timeout} s at {rate} Hz: stopped {lag:.3f} s after the last command')
     # not before the timeout (the plant stops on the receive time, >= the publish time) ...
     assert lag > timeout
-    assert all(speed(m) == pytest.approx(0.5) for m in moving)
+    assert len(moving) >= 5 and all(speed(m) == pytest.approx(0.5) for m in moving)  # 50 Hz: ~15
     # ... and within the timeout + one period + delivery and scheduling lag on a loaded machine
     assert lag < timeout + 1.0 / rate + 0.4  # unloaded: +0.003..0.02 s
     # and it stays stopped

@@ -2,7 +2,6 @@
 offset, and the hold after a bounded reference ends."""
 from __future__ import annotations
 
-import math
 
 import pytest
 from geometry_msgs.msg import AccelStamped
@@ -21,9 +20,11 @@ def test_path_is_latched_and_samples_follow_the_trajectory(nodes, probe):
     # a short line (2 m at 0.5 m/s after the 2 s ramp) that starts 1 s late
     params = {'trajectory': 'line', 'rate': 50.0, 'start_time': 1.0, 'line.speed': 0.5, 'line.length': 2.0}
     nodes.start(NodeSpec('nmr_sim', 'reference_trajectory', 'reference_trajectory', params))
-    samples = probe.subscribe(Odometry, 'reference', qos=100)
+    # the accelerations' reader matched first: the node's clock starts once `reference`
+    # has a subscriber, and every sample's acceleration must reach us
     accels = probe.subscribe(AccelStamped, 'reference_accel', qos=100)
-    probe.wait_for_publishers('reference')
+    probe.wait_until_matched(accels)
+    samples = probe.subscribe(Odometry, 'reference', qos=100)
     # subscribed after the node started: transient-local QoS still delivers the whole path
     path = probe.subscribe(Path, 'reference_path', qos=QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL))
     probe.wait_for_messages(path, 1)
@@ -31,7 +32,7 @@ def test_path_is_latched_and_samples_follow_the_trajectory(nodes, probe):
     assert len(poses) > 50
     assert poses[-1].pose.position.x == pytest.approx(2.0, abs=1e-6)  # the line's end
     # samples lie on the 20 ms grid; reference time starts when a subscriber exists
-    probe.collect(samples, lambda msgs: len(msgs) >= 400, timeout=30.0)
+    assert probe.collect(samples, lambda msgs: len(msgs) >= 400, timeout=30.0), len(samples)
     msgs = samples.messages
     ns = [conv.stamp_to_ns(m.header.stamp) for m in msgs]  # integers: seconds since 1970 lose ns
     assert {b - a for a, b in zip(ns, ns[1:])} == {20_000_000}
@@ -47,17 +48,22 @@ def test_path_is_latched_and_samples_follow_the_trajectory(nodes, probe):
     assert all(m.twist.twist.linear.x == 0.0 for m, t in zip(msgs, stamps) if t - t0 < 3.0)
     assert max(m.twist.twist.linear.x for m in msgs) == pytest.approx(0.5, abs=1e-9)
     # every reference has its acceleration under the same stamp
-    probe.collect(accels, lambda a: {conv.stamp_to_ns(x.header.stamp) for x in a} >= set(ns[:300]), timeout=10.0)
+    assert probe.collect(accels, lambda a: {conv.stamp_to_ns(x.header.stamp) for x in a} >= set(ns[:300]),
+                         timeout=10.0), f'{len(accels)} accelerations for {len(ns)} samples'
 
 
 def test_bounded_reference_holds_its_final_pose(nodes, probe):
-    # 0.3 m at 1 m/s with no ramp: over after well under a second; then v = omega = 0 at the end
-    params = {'trajectory': 'line', 'rate': 50.0, 'line.speed': 1.0, 'line.length': 0.3,
-              'line.ramp_start': 0.0, 'line.ramp_end': 0.0}
+    # 2 m at 1 m/s with 1.5 s ramps up and down (peak 1.25 m/s^2 < max_accel 2 m/s^2):
+    # over at 3.5 s; then v = omega = 0 at the end pose
+    params = {'trajectory': 'line', 'rate': 50.0, 'line.speed': 1.0, 'line.length': 2.0,
+              'line.ramp_start': 0.0, 'line.ramp_end': 1.5}
     nodes.start(NodeSpec('nmr_sim', 'reference_trajectory', 'reference_trajectory', params))
     samples = probe.subscribe(Odometry, 'reference', qos=100)
-    probe.collect(samples, lambda msgs: len(msgs) >= 150, timeout=30.0)
-    tail = samples.messages[-50:]
+    assert probe.collect(samples, lambda msgs: len(msgs) >= 250, timeout=30.0), len(samples)
+    nodes.check_alive()
+    msgs = samples.messages
+    assert max(m.twist.twist.linear.x for m in msgs) == pytest.approx(1.0, abs=1e-9)  # it drove
+    tail = msgs[-50:]  # the last second: from 4 s on
     assert all(m.twist.twist.linear.x == 0.0 and m.twist.twist.angular.z == 0.0 for m in tail)
-    assert all(m.pose.pose.position.x == pytest.approx(0.3, abs=1e-9) for m in tail)
-    assert all(math.isfinite(m.pose.pose.position.y) for m in tail)
+    assert all(m.pose.pose.position.x == pytest.approx(2.0, abs=1e-9) for m in tail)
+    assert all(m.pose.pose.position.y == 0.0 for m in tail)
