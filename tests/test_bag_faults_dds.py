@@ -30,7 +30,7 @@ def test_recorder_signalled_at_a_random_moment_keeps_every_received_message(doma
         group.start(NodeSpec('nmr_msgs_util', 'record', 'recorder', arguments=('-o', str(bag), 'counter')))
         pub = probe.publisher(UInt32, 'counter', qos=1000)
         probe.wait_for_subscribers(pub)
-        wait_for_log(group, 'recorder', 'recording /counter')
+        assert wait_for_log(group, 'recorder', 'recording /counter'), group.log('recorder')
         sent = 0
         stop_after = rng.uniform(0.3, 1.5)  # seconds of publishing at ~500 Hz, then the signal
         deadline = probe.now_ns() + int(stop_after * 1e9)
