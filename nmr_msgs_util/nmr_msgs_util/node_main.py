@@ -51,6 +51,14 @@ def run(argv: Sequence[str], make_node: Callable[[], 'rclpy.node.Node'],
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # rclpy's signal handler shuts the context down from its own thread; a spin that was
+        # building its wait set then fails with RCLError ("context is not valid") instead of
+        # raising ExternalShutdownException (ros2/rclpy#398, ros2cli#854). Seen when the
+        # KeyboardInterrupt of a SIGINT landed in a __del__ and was dropped: an interrupted
+        # spin, not an error. While the context is still valid it is a real error.
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             close = getattr(node, 'close', None)
