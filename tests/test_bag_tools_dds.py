@@ -163,14 +163,20 @@ def test_controller_replayed_against_recorded_inputs_repeats_its_commands(closed
         codes = group.stop_all()
         assert codes['recorder'] == 0, group.log('recorder')
     before, after = _commands(original), _commands(replay)
-    # 0 .. 2.99 s at 100 Hz (the controller may also answer the plant's final state at 3 s)
-    assert len(before) in (300, 301), len(before)
-    values = np.array(list(before.values()))
+    # The answer to the plant's final state (3 s) comes as each run ends: its recorder may be
+    # stopped first, in the original as in the replay. Every step before it must be there.
+    first_state = stamp_to_ns(next(iter(read_messages(original, ['/odom']))).message.header.stamp)
+    final_state = first_state + 300 * 10_000_000  # 3 s of 10 ms steps
+    in_run = sorted(s for s in before if s < final_state)
+    assert len(in_run) == 300 and set(before) <= set(in_run) | {final_state}, (len(before), len(in_run))
+    values = np.array([before[s] for s in in_run])
     assert np.ptp(values[:, 0]) > 0.1 and np.ptp(values[:, 1]) > 0.1, np.ptp(values, axis=0)  # not a trivial run
-    common = sorted(set(before) & set(after))
     # every recorded step is answered again, at the same stamp (no extra, stale or zero commands)
-    assert len(common) == len(before), (len(before), len(after), sorted(set(before) - set(after))[:5])
-    assert set(after) <= set(before), sorted(set(after) - set(before))[:5]
+    replayed_in_run = sorted(s for s in after if s < final_state)
+    assert replayed_in_run == in_run, (len(in_run), len(replayed_in_run),
+                                       sorted(set(in_run) ^ set(replayed_in_run))[:5])
+    assert set(after) <= set(in_run) | {final_state}, sorted(set(after) - set(in_run))[:5]
+    common = sorted(set(before) & set(after))
     # Same law, same CDR inputs, same stamps (the limiter's dt comes from stamps): the
     # computation is deterministic, so the commands agree to floating-point round-off.
     # 1e-9 m/s is far below any physical effect and far above double round-off of O(1) values.
