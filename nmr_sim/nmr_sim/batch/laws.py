@@ -131,7 +131,8 @@ class BatchGeometric:
 
 
 class MemorylessBatchLaw:
-    """Base of the batch laws without state: validated gain arrays, nothing to reset."""
+    """Base of the batch laws without state: validated gain arrays, nothing to reset; a
+    subclass's ``command(error, reference, gains)`` is its law on the odometry's frame error."""
 
     Gains: type
 
@@ -142,14 +143,16 @@ class MemorylessBatchLaw:
     def reset(self) -> None:
         pass
 
+    def compute(self, t, odometry, reference: ReferenceStep):
+        return self.command(odometry_error(odometry, reference), reference, self.gains)
+
 
 class BatchKanayama(MemorylessBatchLaw):
     name = 'kanayama_tracker'
     Gains = KanayamaGains
 
-    def compute(self, t, odometry, reference: ReferenceStep):
-        g = self.gains
-        e = odometry_error(odometry, reference)
+    @staticmethod
+    def command(e: FrameError, reference: ReferenceStep, g):
         return kanayama_law(e.along_track, e.lateral, e.heading, reference.v, reference.omega,
                             g['k_x'], g['k_y'], g['k_theta'], e.cos_heading, e.sin_heading)
 
@@ -158,9 +161,8 @@ class BatchSmc(MemorylessBatchLaw):
     name = 'smc_tracker'
     Gains = SmcTrackerGains
 
-    def compute(self, t, odometry, reference: ReferenceStep):
-        g = self.gains
-        e = odometry_error(odometry, reference)
+    @staticmethod
+    def command(e: FrameError, reference: ReferenceStep, g):
         if g['variant'] == 'corrected':
             v, omega, _ = corrected_law(e, reference, g['k_1'], g['k_2'], g['boundary_layer'],
                                         g['min_denominator'], e.cos_heading, e.sin_heading)
