@@ -4,6 +4,9 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from typing import List, Sequence
+
+from nmr_sim.batch import BATCH_LAWS
 
 
 class OneLineErrorParser(argparse.ArgumentParser):
@@ -11,6 +14,21 @@ class OneLineErrorParser(argparse.ArgumentParser):
 
     def error(self, message):  # one line, not usage + message
         self.exit(2, f'{self.prog}: error: {message} (see --help)\n')
+
+
+def add_batch_arguments(parser: argparse.ArgumentParser, controllers: Sequence[str], out: str,
+                        outputs: str) -> None:
+    """The options every batch command has: which laws (parsed to a list), where the results
+    go, no plots (``outputs`` are then all it writes), no progress bar."""
+    parser.add_argument('--controllers', default=','.join(controllers), type=_names,
+                        help=f'comma-separated laws with a batch form ({", ".join(sorted(BATCH_LAWS))})')
+    parser.add_argument('--out', default=out, help='output directory')
+    parser.add_argument('--no-plots', action='store_true', help=f'{outputs} only')
+    parser.add_argument('--quiet', action='store_true', help='no progress bar')
+
+
+def _names(text: str) -> List[str]:
+    return [name.strip() for name in text.split(',') if name.strip()]
 
 
 def progress_bar(label: str, enabled: bool):

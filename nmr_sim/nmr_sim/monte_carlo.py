@@ -18,9 +18,8 @@ import sys
 from pathlib import Path
 from typing import Dict, Optional, Sequence
 
-from nmr_sim.batch import BATCH_LAWS
 from nmr_sim.batch.montecarlo import CONTROLLERS, INITIAL_ERROR, PERTURBATIONS, monte_carlo
-from nmr_sim.cli import OneLineErrorParser, progress_bar
+from nmr_sim.cli import OneLineErrorParser, add_batch_arguments, progress_bar
 
 __doc__ = __doc__.format(
     perturbations=', '.join(f'{k} {lo:g} .. {hi:g}' for k, (lo, hi) in PERTURBATIONS.items()),
@@ -65,22 +64,17 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = OneLineErrorParser(prog='monte_carlo', description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--runs', type=int, default=1000, help='randomised plants per controller')
-    parser.add_argument('--controllers', default=','.join(CONTROLLERS),
-                        help=f'comma-separated laws with a batch form ({", ".join(sorted(BATCH_LAWS))})')
+    add_batch_arguments(parser, CONTROLLERS, 'bags/monte_carlo', 'JSON')
     parser.add_argument('--reference', default='mart', help='reference name (default: the MART figure path)')
     parser.add_argument('--preset', default='mart_like', help='plant preset the perturbations start from')
     parser.add_argument('--duration', type=float, default=0.0, help='simulated seconds (0: the path duration, else 30)')
     parser.add_argument('--settle-time', type=float, default=5.0, help='max error counted after this time [s]')
     parser.add_argument('--seed', type=int, default=0, help='seed of the draws and of the plant noise')
-    parser.add_argument('--out', default='bags/monte_carlo', help='output directory')
-    parser.add_argument('--no-plots', action='store_true', help='JSON only')
-    parser.add_argument('--quiet', action='store_true', help='no progress bar')
     opts = parser.parse_args(argv)
-    controllers = [c.strip() for c in opts.controllers.split(',') if c.strip()]
     if opts.runs < 1 or opts.duration < 0 or opts.settle_time < 0:
         parser.error('--runs must be >= 1, --duration and --settle-time >= 0')
     try:
-        result = monte_carlo(runs=opts.runs, controllers=controllers, reference=opts.reference,
+        result = monte_carlo(runs=opts.runs, controllers=opts.controllers, reference=opts.reference,
                              preset=opts.preset, duration=opts.duration or None, seed=opts.seed,
                              settle_time=opts.settle_time,
                              progress=lambda name: progress_bar(name, not opts.quiet))

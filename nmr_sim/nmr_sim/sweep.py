@@ -38,7 +38,7 @@ from nmr_controllers.interface import law_class
 from nmr_msgs_util.types import ReferenceSample
 from nmr_sim.batch import BATCH_LAWS, BatchPlant, batch_law, summarise_batch
 from nmr_sim.batch.plant import NUMERIC as PLANT_FIELDS
-from nmr_sim.cli import OneLineErrorParser, progress_bar
+from nmr_sim.cli import OneLineErrorParser, add_batch_arguments, progress_bar
 from nmr_sim.plant import params_from_preset
 from nmr_sim.reference import make_reference
 
@@ -264,8 +264,7 @@ def _key_values(items: Sequence[str], what: str) -> Dict[str, object]:
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = OneLineErrorParser(prog='sweep', description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument('--controllers', default='geometric_tracker,kanayama_tracker',
-                        help=f'comma-separated laws with a batch form ({", ".join(sorted(BATCH_LAWS))})')
+    add_batch_arguments(parser, ('geometric_tracker', 'kanayama_tracker'), 'bags/sweep', 'CSV and JSON')
     parser.add_argument('--vary', action='append', metavar='NAME=SPEC', help='an axis (repeatable); see above')
     parser.add_argument('--random', type=int, default=0, metavar='N', help='N random points instead of the grid')
     parser.add_argument('--gain', action='append', metavar='LAW.NAME=VALUE', help='a fixed gain, e.g. geometric_tracker.k_x=2')
@@ -279,12 +278,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument('--max-substep', type=float, default=0.0, help='plant substep [s] (0: = dt)')
     parser.add_argument('--seed', type=int, default=0, help='seed of noise and random sampling')
     parser.add_argument('--max-points', type=int, default=100000, help='refuse larger sweeps')
-    parser.add_argument('--out', default='bags/sweep', help='output directory')
-    parser.add_argument('--no-plots', action='store_true', help='CSV and JSON only')
-    parser.add_argument('--quiet', action='store_true', help='no progress bar')
     opts = parser.parse_args(argv)
     try:
-        opts.controllers = [c.strip() for c in opts.controllers.split(',') if c.strip()]
         if not opts.controllers:
             raise SweepError('--controllers: none given')
         for name, value in (('--dt', opts.dt), ('--radius', opts.radius)):
