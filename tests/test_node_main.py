@@ -19,13 +19,15 @@ def own_domain(domain_id, monkeypatch):
 
 
 class Node(rclpy.node.Node):
-    closed = 0
+    made = []  # every Node, to look at after run() has torn it down
 
     def __init__(self):
         super().__init__('probe')
+        self.closed = 0
+        Node.made.append(self)
 
     def close(self):
-        Node.closed += 1
+        self.closed += 1
 
 
 def wait_set_after_shutdown(node):
@@ -42,9 +44,8 @@ def test_spin_interrupted_by_a_shutdown_mid_wait_set_is_a_clean_exit():
             wait_set_after_shutdown(None)
     finally:
         rclpy.try_shutdown()
-    before = Node.closed
     assert run(ARGV, Node, wait_set_after_shutdown) == 0
-    assert Node.closed == before + 1  # the node was still closed (a recorder's bag finished)
+    assert Node.made[-1].closed == 1  # the node was still closed (a recorder's bag finished)
 
 
 def test_runtime_error_while_the_context_is_valid_propagates():
