@@ -34,7 +34,7 @@ def test_stabilizer_reaches_a_setpoint(closed_loop):
     # the converging variant of the point stabiliser, from 1 m behind and 0.5 m beside the goal
     run, codes, _ = closed_loop(controller='smc_stabilizer', trajectory='setpoint', preset='ideal',
                                 duration=20.0, lockstep=True, initial_pose=(-1.0, 0.5, 0.0),
-                                controller_parameters={'variant': 'converging'})
+                                controller_parameters={'variant': 'converging', 'goal_tolerance': 0.0})
     assert set(codes.values()) == {0}, codes
     m = tracking_metrics(run, settle_time=15.0)
     assert m['final_position_error_m'] < 1e-3, m

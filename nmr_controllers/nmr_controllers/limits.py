@@ -28,15 +28,35 @@ class CommandLimiter:
 
     ``limit(command, dt)`` with dt (s) since the previous output; dt <= 0
     (first call) applies the magnitude limits only. ``reset(command)`` sets
-    the previous output (e.g. to zero after a stop).
+    the previous output (e.g. the robot's measured motion when a law starts).
+    ``limit_at(command, stamp_ns, period)`` takes dt from successive stamps.
     """
 
     def __init__(self, limits: CommandLimits):
         self.limits = limits
         self._last = None
+        self._last_stamp = None
+
+    @property
+    def started(self) -> bool:
+        return self._last is not None
 
     def reset(self, command: VelocityCommand | None = None) -> None:
         self._last = command
+        self._last_stamp = None
+
+    def limit_at(self, command: VelocityCommand, stamp_ns: int, period: float) -> VelocityCommand:
+        """``limit`` with dt from the previous call's stamp.
+
+        dt = 0 would skip the rate limit: after a reset (stamp unknown) the first
+        command then jumped to full saturation, and so did a timer tick that found no
+        newer state. dt is one control ``period`` (s) then.
+        """
+        dt = None if self._last_stamp is None else (stamp_ns - self._last_stamp) * 1e-9
+        if dt is None or dt <= 0.0:
+            dt = period
+        self._last_stamp = stamp_ns
+        return self.limit(command, dt)
 
     def limit(self, command: VelocityCommand, dt: float) -> VelocityCommand:
         if not (math.isfinite(command.v) and math.isfinite(command.omega)):

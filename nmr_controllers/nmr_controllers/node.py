@@ -3,7 +3,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Dict, Optional
+import time
+from typing import Optional
 
 from geometry_msgs.msg import AccelStamped, PoseWithCovarianceStamped, Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
@@ -12,18 +13,24 @@ from rclpy.node import Node
 
 from nmr_controllers.interface import law_class
 from nmr_controllers.limits import CommandLimiter, CommandLimits
-from nmr_msgs_util.reference_buffer import ReferenceBuffer
 from nmr_msgs_util import conversions as conv
-from nmr_msgs_util.ros_params import DataclassParameters, declare
+from nmr_msgs_util.graph import TypeMismatchWatch
+from nmr_msgs_util.reference_buffer import ReferenceBuffer
+from nmr_msgs_util.reference_pairing import ReferencePairing
+from nmr_msgs_util.ros_params import DataclassParameters, declare, parameters_help
+from nmr_msgs_util.time_jumps import describe_jump, watch_time_jumps
 from nmr_msgs_util.types import RobotState, VelocityCommand
 
 NS = 1e-9
-PAIRING_WINDOW = 64  # stamps a reference waits for its reference_accel (and vice versa)
+NODE_NAME = 'controller'  # every law: `ros2 param set /controller ...` works whichever runs
 ZERO = VelocityCommand(0.0, 0.0)
+WAIT_REPORT_S = 1.0  # a lockstep controller blocked this long says what it waits for
 
 
 class ControllerNode(Node):
     """Outer-loop pose controller: one node for every law of nmr_controllers.
+
+    Node name: ``controller`` for every law (``-r __node:=...`` renames it).
 
     Subscribes (relative names):
       odom (nav_msgs/Odometry)        measured state (state-feedback laws)
@@ -37,27 +44,43 @@ class ControllerNode(Node):
       tracking_error (geometry_msgs/Vector3Stamped): x along track [m],
               y lateral [m], z heading [rad], robot frame, p - p_ref
 
-    Parameters: the law's gains (see `--help` of each law in the README),
+    Safety: a state or reference more than input_timeout old (or in the future)
+    stops the robot (zero command) and resets the law; so does a jump of the
+    node's clock (bag --loop, restarted simulator, paused player) or of the
+    input stamps by more than time_jump_threshold. A cmd_vel subscriber of the
+    other type (Twist vs TwistStamped) is named once in a warning.
+
+    Parameters (the law's gains are listed below):
       rate [Hz] control rate in real time (read-only)
       lockstep [bool] compute once per odom stamp, with the reference of
               that stamp, instead of on a timer (read-only)
       input_timeout [s] zero command when the state or reference is older
+      time_jump_threshold [s] forward clock step counted as a jump (read-only)
       max_linear [m/s], max_angular [rad/s], max_linear_accel [m/s^2],
       max_angular_accel [rad/s^2]: command saturation
-      stamped_cmd_vel [bool] (read-only), base_frame (read-only),
+      stamped_cmd_vel [bool] (read-only), base_frame, frame_prefix (read-only),
       wait_for_subscribers (lockstep: cmd_vel subscribers before the first command),
       measurement ('odom' | 'pose': which input the law gets; default: the law's own),
-      use_reference_accel (pair reference with reference_accel of the same stamp)
+      use_reference_accel (pair reference with reference_accel of the same stamp,
+              when a reference_accel publisher exists)
     """
 
+    @classmethod
+    def help(cls, law_name: str) -> str:
+        """``--help``: the node's topics and parameters, then this law's gains."""
+        law = law_class(law_name)
+        return (f'{law_name}: {(law.__doc__ or "").strip().splitlines()[0]}\n\n{cls.__doc__}\n'
+                f'{parameters_help(law.Gains, f"Gains of {law_name}")}\n'
+                f'{parameters_help(CommandLimits, "Command limits")}')
+
     def __init__(self, law_name: str):
-        super().__init__(law_name)
+        super().__init__(NODE_NAME)
         cls = law_class(law_name)
         self._gains = DataclassParameters(self, cls.Gains, on_change=self._set_gains)
         self.law = cls(self._gains.value)
         self._limits = DataclassParameters(self, CommandLimits, on_change=self._set_limits)
         self._limiter = CommandLimiter(self._limits.value)
-        rate = declare(self, 'rate', 50.0, 'control rate in real time', 'Hz', 0.1, 2000.0, read_only=True)
+        rate = declare(self, 'rate', 100.0, 'control rate in real time', 'Hz', 0.1, 2000.0, read_only=True)
         self._period = 1.0 / rate  # the limiter's dt when the time since the last command is unknown
         self._lockstep = declare(self, 'lockstep', False,
                                  'compute once per odom stamp (lockstep sim time) instead of on a timer',
@@ -66,10 +89,12 @@ class ControllerNode(Node):
                                        's', 0.001, 60.0) / NS)
         self._stamped = declare(self, 'stamped_cmd_vel', True, 'publish TwistStamped (else Twist)',
                                 read_only=True)
-        self._base_frame = declare(self, 'base_frame', 'base_link', 'robot body frame id', read_only=True)
+        prefix = declare(self, 'frame_prefix', '', "prefix of the frame ids, e.g. 'robot1/'", read_only=True)
+        self._base_frame = prefix + declare(self, 'base_frame', 'base_link', 'robot body frame id',
+                                            read_only=True)
         self._use_accel = declare(self, 'use_reference_accel', True,
-                                  'pair each reference with its reference_accel (dv_ref/dt, domega_ref/dt); '
-                                  'false: take them as zero', read_only=True)
+                                  'pair each reference with its reference_accel (dv_ref/dt, domega_ref/dt) '
+                                  'when one is published; false: take them as zero', read_only=True)
         self._wait_for = declare(self, 'wait_for_subscribers', 1,
                                  'lockstep: cmd_vel subscribers (plant, recorder) needed before the first command',
                                  '', 0, 1000, read_only=True)
@@ -82,25 +107,32 @@ class ControllerNode(Node):
         self._state_stamp: Optional[int] = None
         self._tick_stamp: Optional[int] = None
         self._last_computed: Optional[int] = None
-        self._last_stamp: Optional[int] = None  # stamp of the last published command
         self._stopped = True
+        self._stop_told = False  # a stop was logged: say so when commands resume
         self._references = ReferenceBuffer()
-        self._accels: Dict[int, AccelStamped] = {}  # accels whose reference has not arrived
-        self._pending: Dict[int, Odometry] = {}  # references waiting for their accel
+        self._pairing = ReferencePairing()
+        self._waiting_since: Optional[float] = None
 
         # lockstep: a history deep enough for a recorder that lags behind (see plant_node)
         depth = 1000 if self._lockstep else 10
-        self._cmd_pub = self.create_publisher(TwistStamped if self._stamped else Twist, 'cmd_vel', depth)
+        cmd_type = TwistStamped if self._stamped else Twist
+        self._cmd_pub = self.create_publisher(cmd_type, 'cmd_vel', depth)
+        self._cmd_types = TypeMismatchWatch(self, self._cmd_pub, cmd_type,
+                                            f'set stamped_cmd_vel:={str(not self._stamped).lower()} on this node')
         self._error_pub = self.create_publisher(Vector3Stamped, 'tracking_error', depth)
         if self._pose_only:
             self.create_subscription(PoseWithCovarianceStamped, 'pose_measurement', self._on_pose, 10)
         else:
             self.create_subscription(Odometry, 'odom', self._on_odom, 10)
         self.create_subscription(Odometry, 'reference', self._on_reference, 50)
-        self.create_subscription(AccelStamped, 'reference_accel', self._on_accel, 50)
+        self._accel_sub = self.create_subscription(AccelStamped, 'reference_accel', self._on_accel, 50)
+        self._jumps = watch_time_jumps(self, self._on_time_jump)
+        self._jump_threshold_ns = int(self.get_parameter('time_jump_threshold').value / NS)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(1.0, self._cmd_types.check, clock=steady)
         if self._lockstep:
             # sim time stands still while the plant waits for us: poll the gate on the wall clock
-            self.create_timer(0.05, self._try_lockstep, clock=Clock(clock_type=ClockType.STEADY_TIME))
+            self.create_timer(0.05, self._lockstep_poll, clock=steady)
         else:
             self.create_timer(1.0 / rate, self._on_timer)
         self.get_logger().info(f'{law_name}: {self._gains.value}, {"lockstep" if self._lockstep else f"{rate} Hz"}')
@@ -112,9 +144,32 @@ class ControllerNode(Node):
     def _set_limits(self, limits) -> None:
         self._limiter.limits = limits
 
+    # -- time jumps ---------------------------------------------------------
+    def _on_time_jump(self, delta_ns: int) -> None:
+        self._restart(describe_jump(delta_ns), self.get_clock().now().nanoseconds)
+
+    def _restart(self, why: str, around: int) -> None:
+        """Zero command and a fresh law; keep only the inputs stamped within input_timeout of ``around``
+        (those of the new timeline, which may arrive before the jump of /clock)."""
+        self.get_logger().warn(f'{why}: commanding zero velocity, restarting {type(self.law).__name__}')
+        self._stop(None)
+        self._stop_told = True
+        low, high = around - self._timeout_ns, around + self._timeout_ns
+        if self._state_stamp is not None and not low <= self._state_stamp <= high:
+            self._state = self._state_stamp = self._tick_stamp = None
+        self._last_computed = None
+        self._references.retain(low, high)
+        self._pairing.retain(low, high)
+
+    def _regressed(self, stamp: int, newest: Optional[int]) -> bool:
+        return newest is not None and newest - stamp > self._jump_threshold_ns
+
     # -- inputs -------------------------------------------------------------
     def _accept_state(self, stamp: int, state: RobotState) -> bool:
-        if self._state_stamp is not None and stamp < self._state_stamp:
+        if self._regressed(stamp, self._state_stamp):
+            self._restart(f'state stamps went back by {(self._state_stamp - stamp) * NS:.3f} s '
+                          '(restarted source or looping bag)', stamp)
+        elif self._state_stamp is not None and stamp < self._state_stamp:
             self.get_logger().warn(f'dropping out-of-order state stamped {stamp * NS:.3f} s',
                                    throttle_duration_sec=1.0)
             return False
@@ -141,69 +196,81 @@ class ControllerNode(Node):
 
     def _on_reference(self, msg: Odometry) -> None:
         stamp = conv.stamp_to_ns(msg.header.stamp)
-        accel = self._accels.pop(stamp, None)
-        if accel is None and self._use_accel:
-            # reference and reference_accel of one stamp arrive in either order: pair them.
-            # Lockstep waits for the pair (deterministic); real time uses the reference at
-            # once and adds its accel when that arrives.
-            self._pending[stamp] = msg
-            if len(self._pending) > PAIRING_WINDOW:
-                self.get_logger().warn('reference without reference_accel: using zero dv/dt, domega/dt '
-                                       '(set use_reference_accel:=false if none is published)',
-                                       throttle_duration_sec=5.0)
-                oldest = min(self._pending)
-                if self._lockstep:
-                    self._add_reference(oldest, self._pending[oldest], None)
-                del self._pending[oldest]
-            if self._lockstep:
-                return
-        self._add_reference(stamp, msg, accel)
+        newest = self._references.newest_stamp()
+        if self._regressed(stamp, newest):
+            self.get_logger().warn(f'reference stamps went back by {(newest - stamp) * NS:.3f} s: '
+                                   'dropping the references of the old timeline')
+            self._references.retain(stamp - self._timeout_ns, stamp + self._timeout_ns)
+            self._pairing.retain(stamp - self._timeout_ns, stamp + self._timeout_ns)
+        # lockstep waits for the accel of each stamp (deterministic), but only while
+        # someone publishes reference_accel; real time uses the reference at once
+        wait = self._lockstep and self._use_accel and self._accel_sub.get_publisher_count() > 0
+        self._add_references(self._pairing.add_reference(stamp, msg, wait))
 
     def _on_accel(self, msg: AccelStamped) -> None:
-        stamp = conv.stamp_to_ns(msg.header.stamp)
-        reference = self._pending.pop(stamp, None)
-        if reference is not None:
-            self._add_reference(stamp, reference, msg)
-            return
-        self._accels[stamp] = msg
-        if len(self._accels) > PAIRING_WINDOW:
-            self._accels.pop(min(self._accels))
+        if self._use_accel:
+            self._add_references(self._pairing.add_accel(conv.stamp_to_ns(msg.header.stamp), msg))
 
-    def _add_reference(self, stamp: int, msg: Odometry, accel: Optional[AccelStamped]) -> None:
-        sample = conv.odometry_to_reference(msg, accel)
-        # refuse a non-finite sample (it would saturate the command, see _on_state): the
-        # buffer extrapolates the last good one until it is older than input_timeout
-        if not _finite(sample):
-            self.get_logger().warn(f'dropping non-finite reference stamped {stamp * NS:.3f} s: {sample}',
-                                   throttle_duration_sec=1.0)
-            return
-        self._references.add(stamp, sample)
-        if self._lockstep:
+    def _add_references(self, entries) -> None:
+        if self._pairing.unpaired:
+            self.get_logger().warn(f'{self._pairing.unpaired} references without reference_accel: using zero '
+                                   'dv/dt, domega/dt for them', throttle_duration_sec=5.0)
+        for stamp, msg, accel in entries:
+            sample = conv.odometry_to_reference(msg, accel)
+            # refuse a non-finite sample (it would saturate the command, see _on_state): the
+            # buffer extrapolates the last good one until it is older than input_timeout
+            if not _finite(sample):
+                self.get_logger().warn(f'dropping non-finite reference stamped {stamp * NS:.3f} s: {sample}',
+                                       throttle_duration_sec=1.0)
+                continue
+            self._references.add(stamp, sample)
+        if entries and self._lockstep:
             self._try_lockstep()
 
     # -- control ------------------------------------------------------------
-    def _try_lockstep(self) -> None:
+    def _lockstep_blocker(self) -> Optional[str]:
+        """What the next lockstep command waits for, or None when it can be computed."""
         tick = self._tick_stamp
-        if tick is None or tick == self._last_computed or self._state is None:
-            return
-        if self._last_computed is None and self._cmd_pub.get_subscription_count() < self._wait_for:
-            return
+        if tick is None or self._state is None:
+            return 'the first state on ' + ('pose_measurement' if self._pose_only else 'odom')
+        if tick == self._last_computed:
+            return f'the state after {tick * NS:.3f} s'
+        subscribers = self._cmd_pub.get_subscription_count()
+        if self._last_computed is None and subscribers < self._wait_for:
+            return f'{self._wait_for} cmd_vel subscribers (have {subscribers})'
         newest = self._references.newest_stamp()
         if newest is None or newest < tick:
-            return  # the reference of this stamp has not arrived yet
-        self._last_computed = tick
-        self._compute(tick)
+            accel = ' and reference_accel' if self._accel_sub.get_publisher_count() and self._use_accel else ''
+            return f'reference{accel} stamped {tick * NS:.3f} s (newest: ' + \
+                ('none' if newest is None else f'{newest * NS:.3f} s') + ')'
+        return None
+
+    def _try_lockstep(self) -> None:
+        blocker = self._lockstep_blocker()
+        if blocker is None:
+            self._waiting_since = None
+            self._last_computed = self._tick_stamp
+            self._compute(self._tick_stamp)
+        elif self._waiting_since is None:
+            self._waiting_since = time.monotonic()
+
+    def _lockstep_poll(self) -> None:
+        self._try_lockstep()
+        if self._waiting_since is not None and time.monotonic() - self._waiting_since > WAIT_REPORT_S:
+            self.get_logger().info(f'lockstep: waiting for {self._lockstep_blocker()}', throttle_duration_sec=5.0)
+
+    def _fresh(self, stamp: Optional[int], now: int) -> bool:
+        # a stamp in the future is as wrong as a stale one (a clock that went back)
+        return stamp is not None and -self._timeout_ns <= now - stamp <= self._timeout_ns
 
     def _on_timer(self) -> None:
         now = self.get_clock().now().nanoseconds
-        if self._state is None or now - self._state_stamp > self._timeout_ns:
+        if not self._fresh(self._state_stamp, now):
             self._stop('no fresh state')
-            return
-        newest = self._references.newest_stamp()
-        if newest is None or now - newest > self._timeout_ns:
+        elif not self._fresh(self._references.newest_stamp(), now):
             self._stop('no fresh reference')
-            return
-        self._compute(self._state_stamp)
+        else:
+            self._compute(self._state_stamp)
 
     def _compute(self, stamp: int) -> None:
         found = self._references.at(stamp)
@@ -216,26 +283,26 @@ class ControllerNode(Node):
             # the limiter clips NaN to full saturation: never send it
             self._stop('non-finite law output')
             return
-        # dt = 0 made the limiter skip its rate limit: after a stop (limiter at zero, stamp
-        # unknown) the first command jumped to full saturation, and a timer tick that found
-        # no newer state did the same. Use one control period then.
-        dt = None if self._last_stamp is None else (stamp - self._last_stamp) * NS
-        if dt is None or dt <= 0.0:
-            dt = self._period
-        command = self._limiter.limit(output.command, dt)
-        self._last_stamp = stamp
-        self._stopped = False
+        if not self._limiter.started:
+            # a law started against a moving robot (hot swap, restart) ramps from the
+            # robot's measured motion, not from standstill
+            self._limiter.reset(VelocityCommand(self._state.v, self._state.omega))
+        command = self._limiter.limit_at(output.command, stamp, self._period)
+        if self._stop_told:
+            self.get_logger().info('inputs fresh again: commanding')
+        self._stopped = self._stop_told = False
         self._cmd_pub.publish(conv.make_cmd_vel(command, stamp, self._base_frame, self._stamped))
         self._error_pub.publish(conv.make_tracking_error(output.error, stamp, self._base_frame))
 
-    def _stop(self, why: str) -> None:
-        """Zero command; the law restarts from scratch when inputs return."""
+    def _stop(self, why: Optional[str]) -> None:
+        """Zero command; the law restarts from scratch when inputs return (``why`` is logged once)."""
         if not self._stopped:
-            self.get_logger().warn(f'{why}: commanding zero velocity')
+            if why:
+                self.get_logger().warn(f'{why}: commanding zero velocity')
+                self._stop_told = True
             self.law.reset()
             self._stopped = True
-        self._limiter.reset(ZERO)
-        self._last_stamp = None
+        self._limiter.reset()
         stamp = self.get_clock().now().nanoseconds
         self._cmd_pub.publish(conv.make_cmd_vel(ZERO, stamp, self._base_frame, self._stamped))
 

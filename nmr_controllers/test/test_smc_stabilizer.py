@@ -11,6 +11,7 @@ from nmr_msgs_util.types import ReferenceSample, RobotState
 
 ORIGIN = ReferenceSample(0.0, 0.0, 0.0)
 PUBLISHED = SmcStabilizerGains(variant='as_published')
+EXACT = SmcStabilizerGains(goal_tolerance=0.0)  # the paper's law: converges to the point itself
 STARTS = [(2.0, 1.0, 1.0), (-1.0, 1.0, 0.5), (0.0, 1.0, 0.0), (1.0, 0.0, 0.0),
           (-2.0, -2.0, -2.5), (0.5, 0.5, 3.0), (0.0, -1.0, 1.57)]
 
@@ -59,7 +60,7 @@ def test_converging_point_value_by_hand():
 
 @pytest.mark.parametrize('start', STARTS)
 def test_converging_reaches_set_point_from_any_pose(start):
-    run = simulate(SmcStabilizer(), lambda t: ORIGIN, start, 20.0)
+    run = simulate(SmcStabilizer(EXACT), lambda t: ORIGIN, start, 20.0)
     assert run.position_error()[-1] < 1e-6
     assert abs(run.heading[-1]) < 1e-5
     lyap = run.diag('lyapunov')
@@ -68,8 +69,18 @@ def test_converging_reaches_set_point_from_any_pose(start):
 
 def test_converging_from_nontrivial_set_point():
     sp = ReferenceSample(1.0, 2.0, -2.0)
-    run = simulate(SmcStabilizer(), lambda t: sp, (-1.0, 0.0, 1.0), 20.0)
+    run = simulate(SmcStabilizer(EXACT), lambda t: sp, (-1.0, 0.0, 1.0), 20.0)
     assert run.position_error()[-1] < 1e-6 and abs(run.heading[-1]) < 1e-5
+
+
+@pytest.mark.parametrize('start', STARTS)
+def test_default_tolerance_stops_the_robot_near_the_goal(start):
+    # goal_tolerance 1 cm by default: the robot comes to rest within it instead of
+    # spinning at the goal, where theta_g = atan2(-y, -x) flips
+    run = simulate(SmcStabilizer(), lambda t: ORIGIN, start, 20.0)
+    assert run.position_error()[-1] < SmcStabilizerGains().goal_tolerance
+    final = SmcStabilizer().compute(20.0, RobotState(run.x[-1], run.y[-1], run.yaw[-1]), ORIGIN)
+    assert (final.command.v, final.command.omega) == (0.0, 0.0)
 
 
 def test_as_published_smc_stabilizer_fails_to_reach_set_point():

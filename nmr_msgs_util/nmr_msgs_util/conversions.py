@@ -13,7 +13,8 @@ from __future__ import annotations
 import math
 
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import AccelStamped, Pose, PoseWithCovarianceStamped, Twist, TwistStamped, Vector3Stamped
+from geometry_msgs.msg import (AccelStamped, Pose, PoseWithCovarianceStamped, TransformStamped, Twist, TwistStamped,
+                               Vector3Stamped)
 from nav_msgs.msg import Odometry
 
 from nmr_msgs_util.types import ReferenceSample, RobotState, TrackingError, VelocityCommand
@@ -68,6 +69,19 @@ def make_odometry(stamp_ns: int, frame_id: str, child_frame_id: str, x: float, y
         msg.pose.covariance = [float(c) for c in pose_covariance]
     if twist_covariance is not None:
         msg.twist.covariance = [float(c) for c in twist_covariance]
+    return msg
+
+
+def make_transform(stamp_ns: int, parent: str, child: str, x: float, y: float, yaw: float) -> TransformStamped:
+    """geometry_msgs/TransformStamped of a planar pose: ``child`` (base_link) in ``parent`` (odom)."""
+    msg = TransformStamped()
+    msg.header.stamp = ns_to_stamp(stamp_ns)
+    msg.header.frame_id = parent
+    msg.child_frame_id = child
+    t = msg.transform.translation
+    t.x, t.y, t.z = float(x), float(y), 0.0
+    q = msg.transform.rotation
+    q.x, q.y, q.z, q.w = yaw_to_quaternion(float(yaw))
     return msg
 
 

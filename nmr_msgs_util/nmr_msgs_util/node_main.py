@@ -9,6 +9,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 
 from nmr_msgs_util.errors import Completed, NmrError, one_line
+from nmr_msgs_util.ros_params import warn_unknown_overrides
 
 
 def _wants_help(argv: Sequence[str]) -> bool:
@@ -22,14 +23,35 @@ def run_node(node_class: Callable[..., 'rclpy.node.Node'], args: Optional[Sequen
              **kwargs) -> int:
     """Spin ``node_class(**kwargs)`` until SIGINT/SIGTERM; exit code 2 on an ``NmrError``.
 
-    ``--help`` prints the node class docstring (its topics and parameters).
+    ``--help`` prints ``node_class.help(**kwargs)`` where the class has one (the
+    controller: its law's gains), else its docstring (its topics and parameters).
     """
     argv = list(sys.argv if args is None else args)
     faulthandler.enable()  # a hung node killed with SIGABRT logs its Python stack
     if _wants_help(argv):
-        print(node_class.__doc__ or node_class.__name__)
+        helper = getattr(node_class, 'help', None)
+        print(helper(**kwargs) if helper else (node_class.__doc__ or node_class.__name__))
         return 0
     return run(argv, lambda: node_class(**kwargs))
+
+
+def _close(node) -> None:
+    """``node.close()`` (if it has one), then destroy the node.
+
+    After a SIGINT/SIGTERM rclpy has already shut the context down, and every line
+    logged to the node's logger then printed 'Failed to publish log message to
+    rosout'. The node is destroyed first then (its rosout publisher goes with it),
+    so close()'s log lines reach the console only.
+    """
+    close = getattr(node, 'close', None)
+    if rclpy.ok():
+        if close is not None:
+            close()
+        node.destroy_node()
+        return
+    node.destroy_node()
+    if close is not None:
+        close()
 
 
 def run(argv: Sequence[str], make_node: Callable[[], 'rclpy.node.Node'],
@@ -43,6 +65,7 @@ def run(argv: Sequence[str], make_node: Callable[[], 'rclpy.node.Node'],
     code = 0
     try:
         node = make_node()
+        warn_unknown_overrides(node)
         body(node)
     except Completed as done:
         node.get_logger().info(f'done: {done}')
@@ -61,9 +84,6 @@ def run(argv: Sequence[str], make_node: Callable[[], 'rclpy.node.Node'],
             raise
     finally:
         if node is not None:
-            close = getattr(node, 'close', None)
-            if close is not None:
-                close()
-            node.destroy_node()
+            _close(node)
         rclpy.try_shutdown()
     return code

@@ -32,6 +32,12 @@ class ReferenceBuffer:
         self._stamps.clear()
         self._samples.clear()
 
+    def retain(self, low: int, high: int) -> None:
+        """Forget every sample stamped outside [low, high] (after a time jump)."""
+        kept = [(t, s) for t, s in zip(self._stamps, self._samples) if low <= t <= high]
+        self._stamps[:] = [t for t, _ in kept]
+        self._samples[:] = [s for _, s in kept]
+
     def add(self, stamp: int, sample: ReferenceSample) -> None:
         i = bisect.bisect_left(self._stamps, stamp)
         if i < len(self._stamps) and self._stamps[i] == stamp:

@@ -8,12 +8,15 @@ range; live changes are validated as a whole set before they are accepted.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
-from typing import Any, Callable, Iterable, Optional
+import weakref
+from typing import Any, Callable, Iterable, List, Optional
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import InvalidParameterTypeException, ParameterException
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
 from nmr_msgs_util.errors import NmrError
 
@@ -39,10 +42,81 @@ def descriptor(description: str, unit: str = '', low: Optional[float] = None,
     return d
 
 
+# rclpy keeps the start-up overrides (-p, --params-file) in Node._parameter_overrides: the one
+# place to read them (no public accessor in Jazzy); without it the two features below are off.
+def _overrides(node: Node) -> dict:
+    return getattr(node, '_parameter_overrides', {})
+
+
+def _as_float(parameter: Parameter) -> Optional[Parameter]:
+    """An integer (array) parameter as the double (array) a float parameter needs, else None."""
+    if parameter.type_ == Parameter.Type.INTEGER:
+        return Parameter(parameter.name, value=float(parameter.value))
+    if parameter.type_ == Parameter.Type.INTEGER_ARRAY:
+        return Parameter(parameter.name, value=[float(v) for v in parameter.value])
+    return None
+
+
+_COERCING = weakref.WeakSet()  # nodes whose live integer sets of float parameters are converted
+
+
+def _accept_integers(node: Node) -> None:
+    """``ros2 param set /n k_x 2`` (an integer) on a float parameter: set 2.0, as users mean."""
+    if node in _COERCING:
+        return
+    _COERCING.add(node)
+
+    def coerce(parameters: List[Parameter]) -> List[Parameter]:
+        out = []
+        for p in parameters:
+            floats = node.has_parameter(p.name) and node.get_parameter(p.name).type_ in (
+                Parameter.Type.DOUBLE, Parameter.Type.DOUBLE_ARRAY)
+            out.append((_as_float(p) or p) if floats else p)
+        return out
+
+    node.add_pre_set_parameters_callback(coerce)
+
+
+def warn_unknown_overrides(node: Node) -> None:
+    """One warning per start-up override the node did not declare (a typo is otherwise
+    silently ignored), naming the closest declared parameter."""
+    declared = list(node.list_parameters([], 0).names)
+    for name in sorted(_overrides(node)):
+        if node.has_parameter(name) or name.startswith('qos_overrides.'):
+            continue
+        close = difflib.get_close_matches(name, declared, n=1, cutoff=0.6)
+        hint = f"; did you mean '{close[0]}'?" if close else ''
+        node.get_logger().warn(f"parameter '{name}' is not a parameter of this node: ignored{hint}")
+
+
+def parameters_help(cls, title: str) -> str:
+    """The fields of a parameters dataclass as '--help' lines: name, default, unit, range, meaning."""
+    lines = [f'{title}:']
+    for f in dataclasses.fields(cls):
+        m = f.metadata
+        bounds = f" in [{m['low']}, {m['high']}]" if m.get('low') is not None else ''
+        choice = f" one of {list(m['options'])}" if m.get('options') else ''
+        unit = f" {m['unit']}" if m.get('unit') and m['unit'] != '-' else ''
+        lines.append(f"  {f.name} = {f.default!r}{unit}{bounds}{choice}: {m.get('description', '')}")
+    return '\n'.join(lines)
+
+
 def declare(node: Node, name: str, default: Any, description: str, unit: str = '',
             low=None, high=None, options: Iterable[str] = (), read_only: bool = False):
-    """Declare one parameter and return its value, refusing it when out of range."""
+    """Declare one parameter and return its value, refusing it when out of range.
+
+    An integer given for a float parameter (``-p k_x:=2``, ``[0, 0, 0]``) is taken as
+    that float, at start-up and in live sets.
+    """
     options = tuple(options)
+    floats = isinstance(default, float) or (isinstance(default, (list, tuple)) and default
+                                            and all(isinstance(v, float) for v in default))
+    if floats:
+        overrides = _overrides(node)
+        converted = _as_float(overrides[name]) if name in overrides else None
+        if converted is not None:
+            overrides[name] = converted
+        _accept_integers(node)
     integer = isinstance(default, int) and not isinstance(default, bool)
     desc = descriptor(description, unit, low, high, options, read_only, integer)
     try:

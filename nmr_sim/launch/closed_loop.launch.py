@@ -2,10 +2,14 @@
 
     ros2 launch nmr_sim closed_loop.launch.py controller:=smc_tracker trajectory:=mart
     ros2 launch nmr_sim closed_loop.launch.py lockstep:=true duration:=30.0 bag:=bags/run1
+    ros2 launch nmr_sim closed_loop.launch.py controller:=smc_stabilizer trajectory:=setpoint \
+        initial_pose:='[-1.0, 0.5, 0.0]' goal:='[0.5, 0.0, 0.0]' goal_tolerance:=0.01
 
-The node list comes from nmr_sim.scenario.closed_loop_nodes, the same function
-the demo and the integration tests run through nmr_sim.process_runner, so the
-launch file and the demo start identical processes with identical parameters.
+The arguments, their defaults (the nodes' own) and the node list come from
+nmr_sim.scenario (LAUNCH_ARGUMENTS, scenario_from_launch, closed_loop_nodes), the
+same functions the demo and the integration tests run through
+nmr_sim.process_runner, so the launch file and the demo start identical
+processes with identical names and parameters.
 """
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler
@@ -14,27 +18,11 @@ from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from nmr_sim.scenario import Scenario, closed_loop_nodes
-
-ARGUMENTS = {
-    'controller': ('geometric_tracker', 'controller executable of nmr_controllers'),
-    'trajectory': ('circle', 'reference: line, circle, sine, mart, file, setpoint'),
-    'preset': ('mart_like', 'plant preset: ideal, paper_deadband, mart_like, harsh'),
-    'lockstep': ('false', 'lockstep sim time (the plant owns /clock) instead of real time'),
-    'rate': ('100.0', 'plant and reference rate [Hz]'),
-    'duration': ('0.0', 'simulated seconds after which the plant exits; 0 = run until stopped'),
-    'seed': ('0', 'plant noise seed'),
-    'namespace': ('', 'namespace of all nodes, e.g. /robot1'),
-    'bag': ('', 'record the run to this new bag directory; empty = no recording'),
-}
+from nmr_sim.scenario import LAUNCH_ARGUMENTS, closed_loop_nodes, scenario_from_launch
 
 
 def _nodes(context):
-    arg = {name: LaunchConfiguration(name).perform(context) for name in ARGUMENTS}
-    scenario = Scenario(controller=arg['controller'], trajectory=arg['trajectory'], preset=arg['preset'],
-                        lockstep=arg['lockstep'].lower() in ('true', '1', 'yes'), rate=float(arg['rate']),
-                        duration=float(arg['duration']), seed=int(arg['seed']), namespace=arg['namespace'],
-                        bag=arg['bag'] or None)
+    scenario = scenario_from_launch({name: LaunchConfiguration(name).perform(context) for name in LAUNCH_ARGUMENTS})
     nodes = [Node(package=spec.package, executable=spec.executable, name=spec.name,
                   namespace=spec.namespace or None, parameters=[dict(spec.parameters)],
                   arguments=list(spec.arguments), remappings=list(spec.remappings), output='screen')
@@ -50,5 +38,5 @@ def _nodes(context):
 def generate_launch_description():
     return LaunchDescription(
         [DeclareLaunchArgument(name, default_value=default, description=text)
-         for name, (default, text) in ARGUMENTS.items()]
+         for name, (default, text) in LAUNCH_ARGUMENTS.items()]
         + [OpaqueFunction(function=_nodes)])

@@ -106,7 +106,8 @@ def cases() -> Dict[str, Case]:
     for variant in ('as_published', 'converging'):
         add(f'seed000_stabilizer_{variant}', variant, controller='smc_stabilizer', trajectory='setpoint',
             preset='ideal', duration=20.0, initial_pose=(2.0, 1.0, 1.0),
-            controller_parameters={'variant': variant, 'max_linear': 10.0, 'max_angular': 10.0})
+            controller_parameters={'variant': variant, 'max_linear': 10.0, 'max_angular': 10.0,
+                                   'goal_tolerance': 0.0})  # the paper's law: no dead zone at the goal
     circle = {'circle.speed': 1.0, 'circle.yaw_rate': 1.0, 'circle.ramp_start': 0.0, 'circle.ramp_end': 0.0}
     add('seed000_circle_as_published', 'eq. (21) as printed, k = -8', controller='smc_tracker',
         trajectory='circle', preset='ideal', duration=20.0, initial_pose=(2.0, 1.0, 1.0),

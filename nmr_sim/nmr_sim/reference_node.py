@@ -3,19 +3,26 @@ from __future__ import annotations
 
 from typing import Optional
 
+import time
+
 import numpy as np
 from geometry_msgs.msg import AccelStamped, PoseStamped
 from nav_msgs.msg import Odometry, Path
+from rclpy.exceptions import NodeNameNonExistentError
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from rosgraph_msgs.msg import Clock
+from std_srvs.srv import Trigger
 
 from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.node_main import run_node
 from nmr_msgs_util.ros_params import DataclassParameters, ParameterError, declare
+from nmr_msgs_util.time_jumps import describe_jump, watch_time_jumps
 from nmr_sim.reference import REFERENCES, Limits, Scheduled, make_reference
 
 NS = 1e-9
+WAIT_REPORT_S = 1.0  # a node blocked this long says what it waits for
+COMMAND_TYPES = ('geometry_msgs/msg/Twist', 'geometry_msgs/msg/TwistStamped')
 
 
 class ReferenceNode(Node):
@@ -31,8 +38,15 @@ class ReferenceNode(Node):
     ahead of the clock, so a controller always holds the sample of its state's stamp.
     Under use_sim_time (lockstep) reference time is the sim time (0 at the plant's
     first step) and samples are sent on every /clock tick; in real time reference
-    time starts at the first tick at which `reference` has a subscriber (a
-    controller), so a slow discovery does not eat the start of the trajectory.
+    time starts (start_on) when a controller subscribes to `reference` (a node that
+    also publishes a Twist/TwistStamped: `ros2 topic echo` does not start it), at
+    the first subscriber of any kind, or only on the ~/start service
+    (std_srvs/Trigger, which starts it in every mode). A slow discovery thus does not
+    eat the start of the trajectory.
+
+    Time jumps: sim time going back (a looping bag, a restarted simulator) restarts
+    the samples at the new time; a forward jump skips to it (no burst of samples);
+    a system clock step moves reference time along with it. One log line each.
 
     Parameters (read-only unless noted):
       trajectory: one of line, circle, sine, mart, file, setpoint
@@ -41,8 +55,9 @@ class ReferenceNode(Node):
       limits.max_curvature [1/m]: feasibility limits checked at start-up
       rate [Hz], start_time [s] (reference rests at its start pose before it),
       loop (restart a closed bounded reference at its end), publish_ahead [s],
-      path_step [s], odom_frame, reference_frame,
-      wait_for_subscribers (sim time: subscribers of `reference` before the first sample)
+      path_step [s], odom_frame, reference_frame, frame_prefix,
+      wait_for_subscribers (sim time: subscribers of `reference` before the first sample),
+      start_on (real time: controller | subscriber | service), time_jump_threshold [s]
     """
 
     def __init__(self):
@@ -62,8 +77,13 @@ class ReferenceNode(Node):
                                  'sim time: reference subscribers needed before the first sample '
                                  '(controller, recorder), so none is lost', '', 0, 1000, **ro)
         path_step = declare(self, 'path_step', 0.05, 'time step of reference_path poses', 's', 1e-3, 10.0, **ro)
-        self._frame = declare(self, 'odom_frame', 'odom', 'frame of the reference pose', **ro)
-        self._child = declare(self, 'reference_frame', 'reference', 'body frame of the reference twist', **ro)
+        self._start_on = declare(self, 'start_on', 'controller',
+                                 'real time: start when a controller subscribes, at any subscriber, '
+                                 'or only on the ~/start service', options=('controller', 'subscriber', 'service'),
+                                 **ro)
+        prefix = declare(self, 'frame_prefix', '', "prefix of the frame ids, e.g. 'robot1/'", **ro)
+        self._frame = prefix + declare(self, 'odom_frame', 'odom', 'frame of the reference pose', **ro)
+        self._child = prefix + declare(self, 'reference_frame', 'reference', 'body frame of the reference twist', **ro)
         try:
             self.reference = Scheduled(make_reference(name, params, limits), start_time, loop)
         except (ValueError, OSError) as exc:
@@ -73,6 +93,7 @@ class ReferenceNode(Node):
         self._sim_time = self.get_parameter('use_sim_time').value
         self._origin_ns: Optional[int] = 0 if self._sim_time else None
         self._next_k = 0
+        self._waiting_since = time.monotonic()
         # sim time (lockstep): a history deep enough for a recorder that lags behind (see plant_node)
         depth = 1000 if self._sim_time else 50
         self._pub = self.create_publisher(Odometry, 'reference', depth)
@@ -80,6 +101,9 @@ class ReferenceNode(Node):
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._path_pub = self.create_publisher(Path, 'reference_path', latched)
         self._publish_path(path_step)
+        self._jumps = watch_time_jumps(self, self._on_time_jump)
+        self._skip_ns = int(self.get_parameter('time_jump_threshold').value / NS)
+        self.create_service(Trigger, '~/start', self._on_start)
         if self._sim_time:
             self.create_subscription(Clock, '/clock', self._on_clock, 10)
         else:
@@ -98,12 +122,18 @@ class ReferenceNode(Node):
             path.poses.append(pose)
         self._path_pub.publish(path)
 
+    def _k(self, now_ns: int) -> int:
+        """Index of the first grid sample at or after ``now_ns``."""
+        return -((self._origin_ns - now_ns) // self._period_ns)
+
     def _publish_until(self, now_ns: int) -> None:
-        """Publish every grid sample with stamp <= now + publish_ahead not sent yet."""
+        """Publish every grid sample with stamp <= now + publish_ahead not sent yet, from at most
+        time_jump_threshold back (after a forward jump the skipped samples are stale)."""
         last_k = (now_ns + self._ahead_ns - self._origin_ns) // self._period_ns
-        if last_k < self._next_k:
+        first_k = max(self._next_k, self._k(now_ns - self._skip_ns))
+        if last_k < first_k:
             return
-        ks = np.arange(self._next_k, last_k + 1)
+        ks = np.arange(first_k, last_k + 1)
         stamps = self._origin_ns + ks * self._period_ns
         samples = self.reference.sample((stamps - self._origin_ns) * NS)
         for i, stamp in enumerate(stamps):
@@ -112,18 +142,62 @@ class ReferenceNode(Node):
             self._accel_pub.publish(accel)
         self._next_k = int(last_k) + 1
 
+    def _on_time_jump(self, delta_ns: int) -> None:
+        now = self.get_clock().now().nanoseconds
+        if not self._sim_time:
+            if self._origin_ns is not None:
+                self._origin_ns += delta_ns
+            self.get_logger().warn(f'{describe_jump(delta_ns)}: reference time goes on from where it was')
+            return
+        self._next_k = max(0, self._k(now))
+        self.get_logger().warn(f'{describe_jump(delta_ns)}: samples restart at {now * NS:.3f} s')
+        self._on_clock(Clock(clock=conv.ns_to_stamp(now)))
+
+    def _waiting(self, what: str) -> None:
+        if time.monotonic() - self._waiting_since > WAIT_REPORT_S:
+            self.get_logger().info(f'waiting for {what}', throttle_duration_sec=5.0)
+
     def _on_clock(self, msg: Clock) -> None:
         # the plant re-sends /clock while it waits, so a closed gate opens on a later tick
         if self._next_k == 0 and self._pub.get_subscription_count() < self._wait_for:
+            self._waiting(f'{self._wait_for} subscribers of reference (have {self._pub.get_subscription_count()})')
             return
         self._publish_until(conv.stamp_to_ns(msg.clock))
+
+    def _on_start(self, request, response):
+        if self._origin_ns is None:
+            self._start(self.get_clock().now().nanoseconds, 'the ~/start service')
+            response.message = 'started'
+        else:
+            response.message = 'running already'
+        response.success = True
+        return response
+
+    def _start(self, now_ns: int, why: str) -> None:
+        self._origin_ns = now_ns
+        self.get_logger().info(f'reference time 0 at {now_ns * NS:.3f} s: started by {why}')
+
+    def _controller_subscribed(self) -> bool:
+        """A subscriber of `reference` that also publishes a Twist/TwistStamped (a controller)."""
+        for peer in self.get_subscriptions_info_by_topic(self._pub.topic_name):
+            try:
+                published = self.get_publisher_names_and_types_by_node(peer.node_name, peer.node_namespace)
+            except NodeNameNonExistentError:  # the peer left the graph between the two queries
+                continue
+            if any(kind in COMMAND_TYPES for _, types in published for kind in types):
+                return True
+        return False
 
     def _on_timer(self) -> None:
         now = self.get_clock().now().nanoseconds
         if self._origin_ns is None:
-            if self._pub.get_subscription_count() == 0:
-                return
-            self._origin_ns = now
+            if self._start_on == 'service' or self._pub.get_subscription_count() == 0:
+                return self._waiting('a call of ~/start' if self._start_on == 'service'
+                                     else 'a controller to subscribe to reference (or ~/start)')
+            if self._start_on == 'controller' and not self._controller_subscribed():
+                return self._waiting('a controller: reference has subscribers, but none publishes '
+                                     'cmd_vel (start_on:=subscriber starts at any)')
+            self._start(now, f'a {self._start_on}')
         self._publish_until(now)
 
 

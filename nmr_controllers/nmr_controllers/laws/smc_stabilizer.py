@@ -96,7 +96,8 @@ class SmcStabilizerGains:
     gamma: float = gain(1.0, 1e-3, 100.0, '1/s', 'converging: gamma, v = gamma cos(alpha) e')
     k: float = gain(3.0, 1e-3, 100.0, '1/s', 'converging: k, heading-to-goal gain')
     h: float = gain(2.0, 1e-3, 100.0, '-', 'converging: h, weight of the final-orientation angle (linearised poles s^2 + k s + gamma^2 h)')
-    goal_tolerance: float = gain(0.0, 0.0, 1.0, 'm', 'converging: distance below which the command is zero')
+    # 0 (the paper) spins the robot at max |omega| at the goal, where theta_g flips
+    goal_tolerance: float = gain(0.01, 0.0, 1.0, 'm', 'converging: distance below which the command is zero')
 
     def __post_init__(self):
         validate(self)
