@@ -105,6 +105,7 @@ class ControllerNode(Node):
                                   options=('odom', 'pose'), read_only=True) == 'pose'
         self._state: Optional[RobotState] = None
         self._state_stamp: Optional[int] = None
+        self._dropped: Optional[tuple] = None  # the last out-of-order (stamp, state)
         self._tick_stamp: Optional[int] = None
         self._last_computed: Optional[int] = None
         self._stopped = True
@@ -158,6 +159,11 @@ class ControllerNode(Node):
         if self._state_stamp is not None and not low <= self._state_stamp <= high:
             self._state = self._state_stamp = self._tick_stamp = None
         self._last_computed = None
+        dropped, self._dropped = self._dropped, None
+        if dropped is not None and low <= dropped[0] <= high:
+            # the new timeline's first state came before /clock jumped, and was refused as out of order
+            self._state_stamp = None
+            self._on_state(*dropped)
         self._references.retain(low, high)
         self._pairing.retain(low, high)
 
@@ -172,6 +178,7 @@ class ControllerNode(Node):
         elif self._state_stamp is not None and stamp < self._state_stamp:
             self.get_logger().warn(f'dropping out-of-order state stamped {stamp * NS:.3f} s',
                                    throttle_duration_sec=1.0)
+            self._dropped = (stamp, state)
             return False
         self._state, self._state_stamp = state, stamp
         return True

@@ -84,7 +84,7 @@ def warn_unknown_overrides(node: Node) -> None:
     for name in sorted(_overrides(node)):
         if node.has_parameter(name) or name.startswith('qos_overrides.'):
             continue
-        close = difflib.get_close_matches(name, declared, n=1, cutoff=0.6)
+        close = difflib.get_close_matches(name, declared, n=1, cutoff=0.5)
         hint = f"; did you mean '{close[0]}'?" if close else ''
         node.get_logger().warn(f"parameter '{name}' is not a parameter of this node: ignored{hint}")
 
