@@ -12,6 +12,16 @@ from collections import Counter
 from typing import Set
 
 
+UNKNOWN = '_NODE_NAME_UNKNOWN_'  # an endpoint seen before its node's name reached the graph
+
+
+def node_of(endpoint_info) -> str:
+    """'/ns/name' of a TopicEndpointInfo ('?' while the graph does not know it yet)."""
+    if endpoint_info.node_name == UNKNOWN:
+        return '?'
+    return f'{endpoint_info.node_namespace.rstrip("/")}/{endpoint_info.node_name}'
+
+
 def type_name(msg_type) -> str:
     """'geometry_msgs/msg/Twist' of a message class."""
     return f'{msg_type.__module__.split(".")[0]}/msg/{msg_type.__name__}'
@@ -44,8 +54,8 @@ class TypeMismatchWatch:
 
     def check(self) -> Counter:
         peers, verb = self._peers()
-        foreign = {(f'{p.node_namespace.rstrip("/")}/{p.node_name}', p.topic_type)
-                   for p in peers if p.topic_type != self.own_type}
+        foreign = {(node_of(p), p.topic_type) for p in peers
+                   if p.topic_type != self.own_type and node_of(p) != '?'}
         for peer, kind in sorted(foreign - self._told):
             self._node.get_logger().warn(
                 f'{peer} {verb} {self._endpoint.topic_name} as {kind}, this node as {self.own_type}: '

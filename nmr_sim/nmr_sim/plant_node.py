@@ -16,7 +16,7 @@ from sensor_msgs.msg import JointState
 
 from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.errors import Completed, FatalError
-from nmr_msgs_util.graph import TypeMismatchWatch, type_name
+from nmr_msgs_util.graph import TypeMismatchWatch, node_of, type_name
 from nmr_msgs_util.node_main import run_node
 from nmr_msgs_util.ros_params import ParameterError, declare
 from nmr_msgs_util.time_jumps import describe_jump, watch_time_jumps
@@ -217,10 +217,9 @@ class PlantNode(Node):
 
     def _check_clock_owner(self) -> None:
         owners = self.get_publishers_info_by_topic(self._clock_pub.topic_name)
-        others = sorted(f'{p.node_namespace.rstrip("/")}/{p.node_name}' for p in owners
-                        if (p.node_name, p.node_namespace) != (self.get_name(), self.get_namespace()))
-        if not others:
-            return
+        others = sorted(node_of(p) for p in owners if node_of(p) != self.get_fully_qualified_name())
+        if not others or '?' in others:
+            return  # none, or one the graph cannot name yet: the next check will
         text = (f'{", ".join(others)} also publishes {self._clock_pub.topic_name}: two clocks in one loop '
                 'corrupt both; remap /clock per loop (the launch file does for a namespace) or use '
                 'another ROS_DOMAIN_ID')
@@ -366,7 +365,7 @@ class PlantNode(Node):
 
     def _cmd_publishers(self) -> str:
         peers = self.get_publishers_info_by_topic(self._cmd_sub.topic_name)
-        return ', '.join(sorted(f'{p.node_namespace.rstrip("/")}/{p.node_name}' for p in peers)) or 'none'
+        return ', '.join(sorted(node_of(p) for p in peers)) or 'none'
 
     def _lockstep_watchdog(self) -> None:
         now = time.monotonic()
