@@ -101,12 +101,16 @@ def test_plant_without_controller_says_what_it_waits_for_and_names_the_missing_i
 
 
 def test_a_second_lockstep_clock_is_refused(nodes, probe):
-    """A second lockstep plant on the same /clock refuses to start, naming the first."""
+    """Two lockstep plants on one /clock: the first to see the other refuses to start,
+    naming it (then the survivor owns the clock alone)."""
     nodes.start(plant('plant_a', time_mode='lockstep'))
     assert wait_for_log(nodes, 'plant_a', 'lockstep: waiting for', probe=probe, timeout=30.0)
     nodes.start(plant('plant_b', time_mode='lockstep'))
-    assert wait_for_exit(nodes.processes['plant_b'], 30.0) == 2, nodes.log('plant_b')
-    assert 'lockstep: /plant_a also publishes /clock' in nodes.log('plant_b'), nodes.log('plant_b')
+    procs = nodes.processes
+    assert probe.spin_until(lambda: any(procs[n].poll() is not None for n in ('plant_a', 'plant_b')), 30.0)
+    refused, other = ('plant_a', 'plant_b') if procs['plant_a'].poll() is not None else ('plant_b', 'plant_a')
+    assert procs[refused].returncode == 2, nodes.log(refused)
+    assert f'lockstep: /{other} also publishes /clock' in nodes.log(refused), nodes.log(refused)
 
 
 def _log_times(bag_dir):

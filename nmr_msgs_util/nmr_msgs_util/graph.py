@@ -9,7 +9,7 @@ parameter to set.
 from __future__ import annotations
 
 from collections import Counter
-from typing import Set
+from typing import Optional, Set
 
 
 UNKNOWN = '_NODE_NAME_UNKNOWN_'  # an endpoint seen before its node's name reached the graph
@@ -52,10 +52,12 @@ class TypeMismatchWatch:
         self._endpoint, self.own_type = endpoint, type_name(own_type)
         self._told.clear()
 
-    def check(self) -> Counter:
+    def check(self) -> Optional[Counter]:
+        """None while a peer is not named in the graph yet (it is within about a second)."""
         peers, verb = self._peers()
-        foreign = {(node_of(p), p.topic_type) for p in peers
-                   if p.topic_type != self.own_type and node_of(p) != '?'}
+        if any(node_of(p) == '?' for p in peers):
+            return None
+        foreign = {(node_of(p), p.topic_type) for p in peers if p.topic_type != self.own_type}
         for peer, kind in sorted(foreign - self._told):
             self._node.get_logger().warn(
                 f'{peer} {verb} {self._endpoint.topic_name} as {kind}, this node as {self.own_type}: '

@@ -186,6 +186,7 @@ class PlantNode(Node):
 
     def _start_lockstep(self) -> None:
         self._clock_pub = self.create_publisher(Clock, '/clock', 10)
+        self._unnamed_checks = 0  # checks that saw another /clock publisher without its name
         self._sim_ns = 0
         self._published_at: Optional[float] = None
         self._started_at = time.monotonic()
@@ -204,6 +205,8 @@ class PlantNode(Node):
         if self._mode == 'lockstep':
             self._check_clock_owner()
             return
+        if types is None:
+            return
         # real time: follow the type that is published, the configured one when both are
         configured = type_name(TwistStamped if self._stamped else Twist)
         other = type_name(Twist if self._stamped else TwistStamped)
@@ -216,11 +219,15 @@ class PlantNode(Node):
             self.get_logger().info(f'cmd_vel: now subscribed as {wanted}, the type its publishers use')
 
     def _check_clock_owner(self) -> None:
-        owners = self.get_publishers_info_by_topic(self._clock_pub.topic_name)
-        others = sorted(node_of(p) for p in owners if node_of(p) != self.get_fully_qualified_name())
-        if not others or '?' in others:
-            return  # none, or one the graph cannot name yet: the next check will
-        text = (f'{", ".join(others)} also publishes {self._clock_pub.topic_name}: two clocks in one loop '
+        topic = self._clock_pub.topic_name
+        if self.count_publishers(topic) <= 1:
+            return
+        me = self.get_fully_qualified_name()
+        others = sorted({node_of(p) for p in self.get_publishers_info_by_topic(topic)} - {me, '?'})
+        self._unnamed_checks = 0 if others else self._unnamed_checks + 1
+        if not others and self._unnamed_checks < 3:
+            return  # the graph does not know the other node's name yet: the next checks will
+        text = (f'{", ".join(others) or "another node"} also publishes {topic}: two clocks in one loop '
                 'corrupt both; remap /clock per loop (the launch file does for a namespace) or use '
                 'another ROS_DOMAIN_ID')
         if self._published_at is None:
