@@ -1,6 +1,15 @@
+import importlib.util
+from pathlib import Path
+
 from setuptools import find_packages, setup
 
 package_name = 'nmr_controllers'
+
+# the law table (standard library only) names every executable
+_spec = importlib.util.spec_from_file_location(
+    'law_table', Path(__file__).resolve().parent / package_name / 'law_table.py')
+law_table = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(law_table)
 
 setup(
     name=package_name,
@@ -17,13 +26,8 @@ setup(
     description='Swappable outer-loop pose controllers for a velocity-controlled differential-drive robot.',
     license='Apache-2.0',
     entry_points={
-        'console_scripts': [
-            # One executable per law, all the same base node (nmr_controllers.node).
-            'geometric_tracker = nmr_controllers.executables:geometric_tracker',
-            'kanayama_tracker = nmr_controllers.executables:kanayama_tracker',
-            'smc_tracker = nmr_controllers.executables:smc_tracker',
-            'smc_stabilizer = nmr_controllers.executables:smc_stabilizer',
-            'hgo_smc_tracker = nmr_controllers.executables:hgo_smc_tracker',
-        ],
+        # One executable per law of the table, all the same base node (nmr_controllers.node).
+        'console_scripts': [f'{row.executable} = nmr_controllers.executables:{row.name}'
+                            for row in law_table.LAWS],
     },
 )

@@ -1,6 +1,7 @@
 """The three packages are genuine ament_python packages: what colcon and ros2 run need."""
 import configparser
 import importlib
+import importlib.metadata
 import os
 import re
 from pathlib import Path
@@ -14,8 +15,9 @@ PACKAGES = ('nmr_msgs_util', 'nmr_sim', 'nmr_controllers')
 
 
 def console_scripts(pkg):
-    text = (ROOT / pkg / 'setup.py').read_text()
-    return re.findall(r"'(\w+) = ([\w.]+):(\w+)'", text)
+    """(name, module, function) of every console script the built package declares."""
+    entry_points = importlib.metadata.distribution(pkg).entry_points
+    return [(e.name, e.module, e.attr) for e in entry_points if e.group == 'console_scripts']
 
 
 @pytest.mark.parametrize('pkg', PACKAGES)

@@ -1,27 +1,19 @@
-"""One console script per law: `ros2 run nmr_controllers <law>` (all the same base node)."""
-from nmr_controllers.node import ControllerNode
-from nmr_msgs_util.node_main import run_node
+"""One console script per law of ``law_table``: `ros2 run nmr_controllers <law>` (all the same base node).
+
+``setup.py`` maps ``<law> = nmr_controllers.executables:<law>`` for every row of the table.
+"""
+from nmr_controllers.law_table import names
 
 
-def _main(law: str) -> int:
-    return run_node(ControllerNode, law_name=law)
+def _entry(law: str):
+    def main() -> int:
+        from nmr_controllers.node import ControllerNode
+        from nmr_msgs_util.node_main import run_node
+        return run_node(ControllerNode, law_name=law)
+    main.__name__ = main.__qualname__ = law
+    main.__doc__ = f'`ros2 run nmr_controllers {law}`: the controller node running law {law!r}.'
+    return main
 
 
-def geometric_tracker() -> int:
-    return _main('geometric_tracker')
-
-
-def kanayama_tracker() -> int:
-    return _main('kanayama_tracker')
-
-
-def smc_tracker() -> int:
-    return _main('smc_tracker')
-
-
-def smc_stabilizer() -> int:
-    return _main('smc_stabilizer')
-
-
-def hgo_smc_tracker() -> int:
-    return _main('hgo_smc_tracker')
+for _law in names():
+    globals()[_law] = _entry(_law)

@@ -12,10 +12,14 @@ A law is a pure object (no rclpy, no clock, no parameters server):
 
 ``measurement`` tells the base node which input the law consumes:
 ``'odom'`` (pose and velocity) or ``'pose'`` (pose only, for output feedback).
+
+The registry is the one law table, ``nmr_controllers.law_table``.
 """
 from __future__ import annotations
 
-from typing import Callable, ClassVar, Dict, Protocol, Type
+from typing import ClassVar, Protocol, Type
+
+from nmr_controllers import law_table
 
 from nmr_msgs_util.types import ControllerOutput, ReferenceSample, RobotState
 
@@ -43,28 +47,11 @@ class MemorylessLaw:
         pass
 
 
-_REGISTRY: Dict[str, Type[Law]] = {}
-
-
-def register(name: str) -> Callable[[Type[Law]], Type[Law]]:
-    """Class decorator: make a law available under ``name``."""
-    def add(cls: Type[Law]) -> Type[Law]:
-        if name in _REGISTRY:
-            raise ValueError(f'law {name!r} registered twice')
-        _REGISTRY[name] = cls
-        return cls
-    return add
-
-
 def law_class(name: str) -> Type[Law]:
-    """The law registered as ``name``; ValueError listing the known names."""
-    from nmr_controllers import laws  # noqa: F401  (importing registers them)
-    try:
-        return _REGISTRY[name]
-    except KeyError:
-        raise ValueError(f'unknown law {name!r}; known: {sorted(_REGISTRY)}') from None
+    """The law named ``name`` in ``law_table``; ValueError listing the known names."""
+    return law_table.law_class(name)
 
 
 def law_names():
-    from nmr_controllers import laws  # noqa: F401
-    return sorted(_REGISTRY)
+    """Every law name, sorted."""
+    return sorted(law_table.names())

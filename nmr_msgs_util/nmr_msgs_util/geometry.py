@@ -11,8 +11,16 @@ TWO_PI = 2.0 * math.pi
 
 
 def wrap_angle(angle):
-    """Wrap an angle (rad, scalar or array) to [-pi, pi)."""
-    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
+    """Wrap an angle (rad) to [-pi, pi): the one angle wrap of the suite.
+
+    A plain float: ``(angle + pi) % 2 pi - pi`` (``wrap_scalar``). An array:
+    ``angle - 2 pi floor((angle + pi) / 2 pi)``, the same value up to rounding
+    without numpy's slow fmod (the batch simulator wraps every step).
+    """
+    if isinstance(angle, (float, int)):
+        return wrap_scalar(angle)
+    angle = np.asarray(angle, dtype=float)
+    return angle - TWO_PI * np.floor((angle + math.pi) * (1.0 / TWO_PI))
 
 
 def robot_frame_error(state: RobotState, reference: ReferenceSample) -> TrackingError:

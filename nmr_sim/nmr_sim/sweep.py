@@ -35,6 +35,7 @@ from typing import Dict, List, Optional, Sequence
 import numpy as np
 
 from nmr_controllers.interface import law_class
+from nmr_controllers.law_table import SWEEP_DEFAULT
 from nmr_msgs_util.types import ReferenceSample
 from nmr_sim.batch import BATCH_LAWS, BatchPlant, batch_law, summarise_batch
 from nmr_sim.batch.plant import NUMERIC as PLANT_FIELDS
@@ -264,7 +265,7 @@ def _key_values(items: Sequence[str], what: str) -> Dict[str, object]:
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
     parser = OneLineErrorParser(prog='sweep', description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_batch_arguments(parser, ('geometric_tracker', 'kanayama_tracker'), 'bags/sweep', 'CSV and JSON')
+    add_batch_arguments(parser, SWEEP_DEFAULT, 'bags/sweep', 'CSV and JSON')
     parser.add_argument('--vary', action='append', metavar='NAME=SPEC', help='an axis (repeatable); see above')
     parser.add_argument('--random', type=int, default=0, metavar='N', help='N random points instead of the grid')
     parser.add_argument('--gain', action='append', metavar='LAW.NAME=VALUE', help='a fixed gain, e.g. geometric_tracker.k_x=2')

@@ -172,7 +172,7 @@ def test_hgo_guard_resets_only_the_robot_whose_measurement_jumps():
     # three robots fed the same synthetic pose streams as three scalar HGO laws; robot 1's
     # measurement jumps 2 m at step 50 (> divergence_threshold 1 m): only its observer resets
     from nmr_msgs_util.types import ReferenceSample, RobotState
-    from nmr_sim.batch.laws import ReferenceStep
+    from nmr_controllers.batch import ReferenceStep
     from nmr_sim.batch.plant import Pose
     law = batch_law('hgo_smc_tracker', 3)
     singles = [HgoSmcTracker() for _ in range(3)]
@@ -192,3 +192,11 @@ def test_hgo_guard_resets_only_the_robot_whose_measurement_jumps():
             assert v[i] == pytest.approx(out.command.v, abs=1e-9) and w[i] == pytest.approx(out.command.omega, abs=1e-9)
             resets.append(out.diagnostics['observer_resets'])
     assert law.resets.tolist() == resets == [0, 1, 0]
+
+
+def test_study_defaults_derive_from_the_table():
+    from nmr_controllers import law_table
+    from nmr_sim.batch import BATCH_LAWS
+    from nmr_sim.batch.montecarlo import CONTROLLERS
+    assert CONTROLLERS == BATCH_LAWS == law_table.batch_names()
+    assert set(law_table.SWEEP_DEFAULT) <= set(law_table.batch_names())

@@ -3,7 +3,7 @@
 ``elementwise(*values)`` returns the namespace of functions for its inputs:
 ``math`` ones when every input is a plain float or int (several times faster
 per call than numpy on scalars), numpy ones otherwise. Both give sign(0) = 0
-and sat(x) = x clipped to [-1, 1]; ``select(condition, a, b)`` is the
+and sat(x) = x clipped to [-1, 1], clip(x, L) to [-L, L]; ``select(condition, a, b)`` is the
 conditional expression / ``numpy.where``.
 """
 from __future__ import annotations
@@ -31,6 +31,10 @@ class _Scalar:
     def select(condition, if_true, if_false):
         return if_true if condition else if_false
 
+    @staticmethod
+    def clip(value: float, limit: float) -> float:
+        return max(-limit, min(limit, value))
+
 
 class _Array:
     cos = staticmethod(np.cos)
@@ -43,6 +47,11 @@ class _Array:
     @staticmethod
     def sat(value):
         return np.minimum(np.maximum(value, -1.0), 1.0)   # np.clip costs 3x more on small arrays
+
+    @staticmethod
+    def clip(value, limit):
+        """value clipped to [-limit, limit] (limit >= 0)."""
+        return np.minimum(np.maximum(value, -limit), limit)
 
 
 def elementwise(*values):

@@ -41,10 +41,11 @@ Interpretations (the OCR of seed 001 is partly garbled):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Mapping, Optional
 
 import numpy as np
 
-from nmr_controllers.interface import register
+from nmr_controllers.batch import ReferenceStep, gain_arrays, odometry_error
 from nmr_controllers.laws.elementwise import elementwise
 from nmr_msgs_util.gains import gain, validate
 from nmr_msgs_util.geometry import robot_frame_error
@@ -95,7 +96,6 @@ def geometric_law(along_track, lateral, heading, omega, v_ref, omega_ref, integr
     return v_d, omega_d, heading_measure
 
 
-@register('geometric_tracker')
 class GeometricTracker:
     """Seed 001 eq. (12a,b) tracker; see the module docstring."""
 
@@ -122,3 +122,31 @@ class GeometricTracker:
         command = VelocityCommand(v_d, omega_d)
         return ControllerOutput(command, error, {
             'heading_measure': heading_measure, 'along_track_integral': self._integral})
+
+
+# ------------------------------------------------------------------ N robots
+
+class BatchGeometric:
+    """Eq. (12a,b) for N robots: ``geometric_law`` on arrays, the along-track integral per robot."""
+
+    name = 'geometric_tracker'
+
+    def __init__(self, n: int, gains: Optional[Mapping[str, object]] = None):
+        self.n = n
+        self.gains = gain_arrays(GeometricGains, n, gains)
+        self.reset()
+
+    def reset(self) -> None:
+        self._integral = np.zeros(self.n)
+        self._last_t: Optional[float] = None
+
+    def compute(self, t, odometry, reference: ReferenceStep):
+        g = self.gains
+        e = odometry_error(odometry, reference)
+        if self._last_t is not None and t > self._last_t:
+            self._integral = self._integral + e.along_track * (t - self._last_t)
+        self._last_t = t
+        v_d, omega_d, _ = geometric_law(e.along_track, e.lateral, e.heading, odometry.omega, reference.v,
+                                        reference.omega, self._integral, g['k_x'], g['k_z'], g['alpha'],
+                                        g['k_i'], e.cos_heading, e.sin_heading)
+        return v_d, omega_d

@@ -77,10 +77,12 @@ from __future__ import annotations
 import cmath
 import math
 from dataclasses import dataclass
+from typing import Dict, Mapping, Optional, Tuple
 
 import numpy as np
 
-from nmr_controllers.interface import register
+from nmr_controllers.batch import ReferenceStep, frame_error, gain_arrays
+from nmr_controllers.laws.elementwise import elementwise
 from nmr_controllers.laws.smc_tracker import corrected_law
 from nmr_msgs_util.gains import gain, validate
 from nmr_msgs_util.geometry import robot_frame_error, wrap_angle
@@ -142,11 +144,58 @@ def observer_transition(a_1: float, a_2: float, dt: float):
     return phi, gamma_prev, gamma_now, gamma_f
 
 
-def _clip(value: float, limit: float) -> float:
-    return max(-limit, min(limit, value))
+def observer_coefficients(a_1: float, a_2: float, dt: float):
+    """The ten numbers of ``observer_step`` from ``observer_transition(a_1, a_2, dt)``:
+    (Phi00, Phi01, Phi10, Phi11, gamma_prev0, gamma_prev1, gamma_now0, gamma_now1, gamma_f0, gamma_f1)."""
+    phi, gamma_prev, gamma_now, gamma_f = observer_transition(a_1, a_2, dt)
+    return (phi[0, 0], phi[0, 1], phi[1, 0], phi[1, 1], gamma_prev[0], gamma_prev[1],
+            gamma_now[0], gamma_now[1], gamma_f[0], gamma_f[1])
 
 
-@register('hgo_smc_tracker')
+def model_rate(v, omega, yaw):
+    """The observer's known model f = (v cos yaw, v sin yaw, omega): shape (3,) or (3, N)."""
+    f = elementwise(yaw)
+    return np.array([v * f.cos(yaw), v * f.sin(yaw), omega])
+
+
+def observer_step(q, d, z_prev, z, rate, c):
+    """One exact step of the observer for every coordinate (x, y, yaw) at once.
+
+    ``q``, ``d``: estimates (q-hat, d-hat), shape (3,) for one robot or (3, N);
+    ``z_prev``, ``z``: the previous and the current measurement, the yaw of
+    both unwrapped next to the estimate (``unwrap_next_to``); ``rate``: the
+    model rate f held over the step (``model_rate`` at the mid-step heading);
+    ``c``: ``observer_coefficients`` (floats or (N,) arrays). Returns the new
+    (q-hat, d-hat): x_k = Phi x_{k-1} + gamma_prev z_{k-1} + gamma_now z_k + gamma_f f.
+    """
+    p00, p01, p10, p11, prev0, prev1, now0, now1, f0, f1 = c
+    return (p00 * q + p01 * d + prev0 * z_prev + now0 * z + f0 * rate,
+            p10 * q + p11 * d + prev1 * z_prev + now1 * z + f1 * rate)
+
+
+def unwrap_next_to(measured, estimate):
+    """The measurement (x, y, yaw) with its yaw moved by 2 pi k next to the estimate's (unwrapped) yaw."""
+    return np.array([measured[0], measured[1], estimate[2] + wrap_angle(measured[2] - estimate[2])])
+
+
+def observer_diverged(q, d, z, divergence_threshold, rate_threshold):
+    """The guard: an innovation |z - q-hat| or a |d-hat| above its threshold, or a non-finite
+    estimate (written as "not <=", so NaN counts as bad); a bool, or (N,) for (3, N) input."""
+    with np.errstate(invalid='ignore'):
+        return ~((np.abs(z - q).max(axis=0) <= divergence_threshold)
+                 & (np.abs(d).max(axis=0) <= rate_threshold))
+
+
+def peaking_saturation(v, omega, in_warmup, g):
+    """Khalil's global saturation: |v| <= v_max_peaking, |omega| <= omega_max_peaking while
+    ``in_warmup``, else v_max, omega_max (``g``: the gains as attributes or a mapping)."""
+    get = g.__getitem__ if isinstance(g, dict) else (lambda name: getattr(g, name))
+    f = elementwise(v, omega)
+    v_lim = f.select(in_warmup, get('v_max_peaking'), get('v_max'))
+    w_lim = f.select(in_warmup, get('omega_max_peaking'), get('omega_max'))
+    return f.clip(v, v_lim), f.clip(omega, w_lim)
+
+
 class HgoSmcTracker:
     """Seed 000 Sec. IV: HGO + corrected SMC tracker on the estimates; see the module docstring."""
 
@@ -161,6 +210,7 @@ class HgoSmcTracker:
     def reset(self) -> None:
         self._q = None          # estimates (x, y, yaw-unwrapped)
         self._d = np.zeros(3)   # disturbance / unmodelled-rate estimates
+        self._z_prev = None     # the previous measurement, yaw unwrapped next to the estimate
         self._last_t = None
         self._start_t = None
         self._command = (0.0, 0.0)
@@ -172,66 +222,56 @@ class HgoSmcTracker:
         self._d = np.zeros(3)
         self._start_t = t
 
-    def _transition(self, dt: float):
+    def _coefficients(self, dt: float):
         key = round(dt, 12)
         if self._cache is None or self._cache[0] != key:
             g = self.gains
-            self._cache = (key, observer_transition(g.h / g.epsilon, g.h / g.epsilon ** 2, dt))
+            self._cache = (key, observer_coefficients(g.h / g.epsilon, g.h / g.epsilon ** 2, dt))
         return self._cache[1]
 
-    def _model_rate(self, yaw: float) -> np.ndarray:
+    def _observe(self, t: float, measured: np.ndarray) -> bool:
+        """Advance the observer to the measurement of ``t``; True if the guard re-initialised it."""
+        g = self.gains
+        if self._q is None:
+            self._initialise(t, measured)
+            self._z_prev = measured
+            return False
+        dt = t - self._last_t
+        z = unwrap_next_to(measured, self._q)
+        z_prev, self._z_prev = self._z_prev, z
+        if dt <= 0.0 or dt > g.max_dt:
+            if dt > g.max_dt:
+                self._initialise(t, z)
+            return False
         v, omega = self._command
-        return np.array([v * math.cos(yaw), v * math.sin(yaw), omega])
+        # model rate at mid-step heading (the robot drives an arc)
+        rate = model_rate(v, omega, self._q[2] + 0.5 * omega * dt)
+        self._q, self._d = observer_step(self._q, self._d, z_prev, z, rate, self._coefficients(dt))
+        if observer_diverged(self._q, self._d, z, g.divergence_threshold, g.rate_threshold):
+            self._initialise(t, z)
+            self._resets += 1
+            return True
+        return False
 
     def compute(self, t: float, state: RobotState, reference: ReferenceSample) -> ControllerOutput:
         g = self.gains
-        reset_now = False
         measured = np.array([state.x, state.y, state.yaw], dtype=float)
         rejected = not np.all(np.isfinite(measured))
-        if self._q is None:
-            if rejected:  # nothing to estimate from yet: stand still
-                return ControllerOutput(VelocityCommand(0.0, 0.0), robot_frame_error(state, reference),
-                                        {'measurement_rejected': 1.0, 'observer_resets': 0.0})
-            self._initialise(t, measured)
-        elif rejected:
-            pass  # non-finite measurement: keep the estimate, skip this update (flagged)
-        else:
-            dt = t - self._last_t
-            # measurement with yaw unwrapped next to the estimate
-            z = np.array([state.x, state.y,
-                          self._q[2] + float(wrap_angle(state.yaw - self._q[2]))])
-            if dt <= 0.0 or dt > g.max_dt:
-                if dt > g.max_dt:
-                    self._initialise(t, z)
-            else:
-                phi, gamma_prev, gamma_now, gamma_f = self._transition(dt)
-                # model rate at mid-step heading (the robot drives an arc)
-                f = self._model_rate(self._q[2] + 0.5 * self._command[1] * dt)
-                z_prev = self._z_prev.copy()
-                z_prev[2] = z[2] + float(wrap_angle(z_prev[2] - z[2]))
-                for i in range(3):
-                    xi = np.array([self._q[i], self._d[i]])
-                    xi = phi @ xi + gamma_prev * z_prev[i] + gamma_now * z[i] + gamma_f * f[i]
-                    self._q[i], self._d[i] = xi
-                innovation = np.abs(z - self._q)
-                if (not np.all(np.isfinite(self._q)) or not np.all(np.isfinite(self._d))
-                        or np.any(innovation > g.divergence_threshold)
-                        or np.any(np.abs(self._d) > g.rate_threshold)):
-                    self._initialise(t, z)
-                    self._resets += 1
-                    reset_now = True
+        if rejected and self._q is None:  # nothing to estimate from yet: stand still
+            return ControllerOutput(VelocityCommand(0.0, 0.0), robot_frame_error(state, reference),
+                                    {'measurement_rejected': 1.0, 'observer_resets': 0.0})
+        # a non-finite measurement is not fed: the estimate is kept, the step skipped (flagged)
+        reset_now = False if rejected else self._observe(t, measured)
         if not rejected:
             self._last_t = t
-            self._z_prev = measured
-        estimate = RobotState(float(self._q[0]), float(self._q[1]), float(wrap_angle(self._q[2])))
+        estimate = RobotState(float(self._q[0]), float(self._q[1]), float(wrap_angle(float(self._q[2]))))
         v, omega, diagnostics = corrected_law(robot_frame_error(estimate, reference), reference,
                                               g.k_1, g.k_2, g.boundary_layer, g.min_denominator)
         in_warmup = (t - self._start_t) < g.warmup
-        v_lim, w_lim = (g.v_max_peaking, g.omega_max_peaking) if in_warmup else (g.v_max, g.omega_max)
-        v_sat, omega_sat = _clip(v, v_lim), _clip(omega, w_lim)
+        v_sat, omega_sat = peaking_saturation(v, omega, in_warmup, g)
         saturated = (v_sat != v) or (omega_sat != omega)
         self._command = (v_sat, omega_sat)
-        rates = self._model_rate(self._q[2]) + self._d
+        rates = model_rate(v_sat, omega_sat, float(self._q[2])) + self._d
         c, s = math.cos(self._q[2]), math.sin(self._q[2])
         diagnostics.update({
             'x_hat': estimate.x, 'y_hat': estimate.y, 'yaw_hat': estimate.yaw,
@@ -243,3 +283,91 @@ class HgoSmcTracker:
             'v_unsaturated': v, 'omega_unsaturated': omega})
         return ControllerOutput(VelocityCommand(v_sat, omega_sat),
                                 robot_frame_error(state, reference), diagnostics)
+
+
+# ------------------------------------------------------------------ N robots
+
+class BatchHgoSmc:
+    """The same observer, guard, warm-up saturation and law as ``HgoSmcTracker`` on (N,) arrays.
+
+    The functions above on (3, N) arrays; all robots share the step times, so
+    a gap above ``max_dt`` re-initialises all of them, the guard acts per
+    robot. No non-finite-measurement branch (the batch plant's pose sensor is
+    finite) and no diagnostics. Reads the pose sensor alone
+    (``BatchPlant.measure_pose``), as the node.
+    """
+
+    name = 'hgo_smc_tracker'
+    measurement = 'pose'
+
+    def __init__(self, n: int, gains: Optional[Mapping[str, object]] = None):
+        self.n = n
+        self.gains = gain_arrays(HgoSmcGains, n, gains)
+        self._coefficient_cache: Dict[float, Tuple[np.ndarray, ...]] = {}
+        self.reset()
+
+    def reset(self) -> None:
+        self._q: Optional[np.ndarray] = None   # (3, N) estimates x, y, yaw (unwrapped)
+        self._d = np.zeros((3, self.n))        # (3, N) unmodelled-rate estimates
+        self._z_prev = None
+        self._last_t: Optional[float] = None
+        self._start_t = np.zeros(self.n)
+        self._command = (np.zeros(self.n), np.zeros(self.n))
+        self.resets = np.zeros(self.n, dtype=int)
+
+    def _coefficients(self, dt: float):
+        """``observer_coefficients`` per robot, each (N,), once per distinct (h/eps, h/eps^2) and dt."""
+        key = round(dt, 12)
+        hit = self._coefficient_cache.get(key)
+        if hit is None:
+            g = self.gains
+            a_1 = np.broadcast_to(np.asarray(g['h']) / np.asarray(g['epsilon']), (self.n,))
+            a_2 = np.broadcast_to(np.asarray(g['h']) / np.asarray(g['epsilon']) ** 2, (self.n,))
+            pairs, index = np.unique(np.column_stack((a_1, a_2)), axis=0, return_inverse=True)
+            table = np.array([observer_coefficients(p1, p2, dt) for p1, p2 in pairs])
+            hit = tuple(table[index.ravel(), j] for j in range(table.shape[1]))
+            self._coefficient_cache[key] = hit
+        return hit
+
+    def _initialise(self, t: float, z: np.ndarray, mask=None) -> None:
+        if mask is None:
+            self._q, self._d = z.copy(), np.zeros((3, self.n))
+            self._start_t = np.full(self.n, float(t))
+            return
+        self._q = np.where(mask, z, self._q)
+        self._d = np.where(mask, 0.0, self._d)
+        self._start_t = np.where(mask, float(t), self._start_t)
+
+    def _observe(self, t: float, measured: np.ndarray) -> None:
+        g = self.gains
+        if self._q is None:
+            self._initialise(t, measured)
+            self._z_prev = measured
+            return
+        dt = t - self._last_t
+        z = unwrap_next_to(measured, self._q)
+        z_prev, self._z_prev = self._z_prev, z
+        if dt <= 0.0 or dt > g['max_dt']:
+            if dt > g['max_dt']:
+                self._initialise(t, z)
+            return
+        v, omega = self._command
+        rate = model_rate(v, omega, self._q[2] + 0.5 * omega * dt)
+        self._q, self._d = observer_step(self._q, self._d, z_prev, z, rate, self._coefficients(dt))
+        bad = observer_diverged(self._q, self._d, z, g['divergence_threshold'], g['rate_threshold'])
+        if bad.any():
+            self._initialise(t, z, bad)
+            self.resets += bad
+
+    def compute(self, t, pose, reference: ReferenceStep):
+        """``pose``: the plant's ``measure_pose()`` (this law's ``measurement`` is 'pose')."""
+        g = self.gains
+        self._observe(t, np.stack((pose.x, pose.y, pose.yaw)))
+        self._last_t = t
+        # the unwrapped yaw estimate: frame_error wraps the heading error itself
+        e = frame_error(self._q[0], self._q[1], self._q[2], reference.x, reference.y, reference.yaw,
+                        ref_cos=reference.cos_yaw, ref_sin=reference.sin_yaw)
+        v, omega, _ = corrected_law(e, reference, g['k_1'], g['k_2'], g['boundary_layer'],
+                                    g['min_denominator'], e.cos_heading, e.sin_heading)
+        self._command = peaking_saturation(v, omega, (t - self._start_t) < g['warmup'], g)
+        return self._command

@@ -60,7 +60,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nmr_controllers.interface import MemorylessLaw, register
+from nmr_controllers.batch import FrameError, MemorylessBatchLaw, ReferenceStep
+from nmr_controllers.interface import MemorylessLaw
 from nmr_controllers.laws.elementwise import elementwise
 from nmr_msgs_util.gains import gain, validate
 from nmr_msgs_util.geometry import robot_frame_error
@@ -106,7 +107,6 @@ def kanayama_law(along_track, lateral, heading, v_ref, omega_ref, k_x, k_y, k_th
     return v, omega
 
 
-@register('kanayama_tracker')
 class KanayamaTracker(MemorylessLaw):
     """Kanayama et al. 1990 tracker (seed 001 App. C eq. 21); see the module docstring."""
 
@@ -119,3 +119,17 @@ class KanayamaTracker(MemorylessLaw):
                                 g.k_x, g.k_y, g.k_theta)
         return ControllerOutput(VelocityCommand(v, omega), error, {
             'lyapunov': lyapunov(error, g.k_y) if g.k_y > 0 else float('nan')})
+
+
+# ------------------------------------------------------------------ N robots
+
+class BatchKanayama(MemorylessBatchLaw):
+    """Kanayama's law for N robots: ``kanayama_law`` on arrays."""
+
+    name = 'kanayama_tracker'
+    Gains = KanayamaGains
+
+    @staticmethod
+    def command(e: FrameError, reference: ReferenceStep, g):
+        return kanayama_law(e.along_track, e.lateral, e.heading, reference.v, reference.omega,
+                            g['k_x'], g['k_y'], g['k_theta'], e.cos_heading, e.sin_heading)

@@ -76,7 +76,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from nmr_controllers.interface import MemorylessLaw, register
+from nmr_controllers.interface import MemorylessLaw
 from nmr_msgs_util.gains import choice, gain, validate
 from nmr_msgs_util.geometry import robot_frame_error, wrap_angle
 from nmr_msgs_util.types import ControllerOutput, ReferenceSample, RobotState, VelocityCommand
@@ -115,7 +115,6 @@ def _sat(value: float) -> float:
     return max(-1.0, min(1.0, value))
 
 
-@register('smc_stabilizer')
 class SmcStabilizer(MemorylessLaw):
     """Seed 000 Sec. III.A point stabiliser; see the module docstring."""
 

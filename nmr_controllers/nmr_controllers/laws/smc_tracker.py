@@ -80,7 +80,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from nmr_controllers.interface import MemorylessLaw, register
+from nmr_controllers.batch import FrameError, MemorylessBatchLaw, ReferenceStep
+from nmr_controllers.interface import MemorylessLaw
 from nmr_controllers.laws.elementwise import elementwise
 from nmr_msgs_util.gains import choice, gain, validate
 from nmr_msgs_util.geometry import robot_frame_error
@@ -149,7 +150,6 @@ def published_law(error, reference: ReferenceSample, k_1: float, k_2: float, bou
     return v, omega, {'sigma_1': sigma_1, 'sigma_2': sigma_2}
 
 
-@register('smc_tracker')
 class SmcTracker(MemorylessLaw):
     """Seed 000 eq. (20)-(21) sliding-mode tracker; see the module docstring."""
 
@@ -164,3 +164,21 @@ class SmcTracker(MemorylessLaw):
         else:
             v, omega, diagnostics = published_law(error, reference, g.k_1, g.k_2, g.boundary_layer)
         return ControllerOutput(VelocityCommand(v, omega), error, diagnostics)
+
+
+# ------------------------------------------------------------------ N robots
+
+class BatchSmc(MemorylessBatchLaw):
+    """Eq. (21), corrected or as published, for N robots: the same two functions on arrays."""
+
+    name = 'smc_tracker'
+    Gains = SmcTrackerGains
+
+    @staticmethod
+    def command(e: FrameError, reference: ReferenceStep, g):
+        if g['variant'] == 'corrected':
+            v, omega, _ = corrected_law(e, reference, g['k_1'], g['k_2'], g['boundary_layer'],
+                                        g['min_denominator'], e.cos_heading, e.sin_heading)
+        else:
+            v, omega, _ = published_law(e, reference, g['k_1'], g['k_2'], g['boundary_layer'])
+        return v, omega

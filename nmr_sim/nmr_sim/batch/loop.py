@@ -19,7 +19,8 @@ import numpy as np
 from nmr_msgs_util.types import ReferenceSample
 from nmr_sim.reference import Reference
 
-from .laws import ReferenceStep, frame_error, to_robot_frame
+from nmr_controllers.batch import ReferenceStep, frame_error, to_robot_frame
+
 from .plant import BatchPlant
 
 CENTIMETRE = 0.01

@@ -13,10 +13,10 @@ from typing import Callable, Dict, Mapping, Optional, Sequence
 
 import numpy as np
 
+from nmr_controllers.law_table import batch_law, batch_names
 from nmr_sim.plant import params_from_preset
 from nmr_sim.reference import make_reference
 
-from .registry import batch_law
 from .loop import summarise_batch
 from .plant import BatchPlant
 
@@ -31,7 +31,7 @@ PERTURBATIONS: Dict[str, tuple] = {
 INITIAL_ERROR = (0.05, 0.05, 0.05)          # m, m, rad
 PERCENTILES = (5, 50, 95, 99)
 #: every tracker with a batch form (the stabiliser drives to a set-point, not along the path)
-CONTROLLERS = ('geometric_tracker', 'kanayama_tracker', 'smc_tracker', 'hgo_smc_tracker')
+CONTROLLERS = batch_names()
 
 
 def draw_perturbations(runs: int, seed: int, perturbations: Mapping[str, tuple] = PERTURBATIONS,

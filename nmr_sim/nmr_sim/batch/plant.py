@@ -35,6 +35,7 @@ from typing import Dict, NamedTuple, Sequence, Union
 
 import numpy as np
 
+from nmr_msgs_util.geometry import wrap_angle
 from nmr_sim.plant import PlantParams
 
 TWO_PI = 2.0 * math.pi
@@ -102,11 +103,6 @@ def stack_params(params: Union[PlantParams, Sequence[PlantParams]], n: int | Non
             raise ValueError(f'{name} values must lie in [{low}, {high}], got [{array.min()}, {array.max()}]')
         out[name] = array
     return out
-
-
-def wrap(angle):
-    """Angle (array) to [-pi, pi), as ``(angle + pi) % 2 pi - pi`` up to rounding, without the slow fmod."""
-    return angle - TWO_PI * np.floor((angle + math.pi) * (1.0 / TWO_PI))
 
 
 def _exp_integrals(a, h):
@@ -351,7 +347,7 @@ class BatchPlant:
         mid = self._heading * rotation          # heading at mid-arc
         self._heading = mid * rotation
         self._position += (v * sinc * h) * mid  # the chord
-        self._yaw = wrap(self._yaw + (half + half))
+        self._yaw = wrap_angle(self._yaw + (half + half))
 
     # pose views (N,)
     x = property(lambda self: self._position.real[0])
@@ -380,7 +376,7 @@ class BatchPlant:
             noise = self._rng_measure.standard_normal((self.n, 3)).T
             x += p['pose_noise_position'] * noise[0]
             y += p['pose_noise_position'] * noise[1]
-            yaw = wrap(yaw + p['pose_noise_yaw'] * noise[2])
+            yaw = wrap_angle(yaw + p['pose_noise_yaw'] * noise[2])
         return Pose(x, y, yaw)
 
     # --------------------------------------------------------------- step

@@ -1,6 +1,7 @@
-"""Control laws over N robots at once, built on the laws' own functions.
+"""What the laws' batch forms share: N robots at once, on the laws' own functions.
 
-``batch_law(name, n, gains)`` returns an object with ``reset()`` and
+A law's batch form (``Batch*`` in its module under ``laws/``, named in
+``law_table``; ``law_table.batch_law(name, n, gains)``) has an object with ``reset()`` and
 ``compute(t, odometry, reference) -> (v_d, omega_d)`` on (N,) arrays, where
 ``odometry`` is the plant's ``Odometry`` (its ``Pose`` from ``measure_pose()``
 for a law whose ``measurement`` is 'pose', as in the nodes) and ``reference`` a
@@ -8,7 +9,7 @@ for a law whose ``measurement`` is 'pose', as in the nodes) and ``reference`` a
 each law module exports (``geometric_law``, ``kanayama_law``,
 ``corrected_law`` / ``published_law``), shared with the scalar ``compute``;
 only a law's memory (the geometric tracker's along-track integral, the HGO's
-observer in ``hgo.py``) lives here.
+observer) lives in its batch class.
 
 Gains are scalars or per-robot (N,) arrays (a string choice such as the SMC
 ``variant`` is one value for the batch). They are validated by the law's own
@@ -27,11 +28,7 @@ from typing import Dict, Mapping, NamedTuple, Optional
 
 import numpy as np
 
-from nmr_controllers.laws.geometric import GeometricGains, geometric_law
-from nmr_controllers.laws.kanayama import KanayamaGains, kanayama_law
-from nmr_controllers.laws.smc_tracker import SmcTrackerGains, corrected_law, published_law
-
-from .plant import wrap
+from nmr_msgs_util.geometry import wrap_angle
 
 
 class ReferenceStep(NamedTuple):
@@ -71,7 +68,7 @@ def frame_error(x, y, yaw, ref_x, ref_y, ref_yaw, cos_yaw=None, sin_yaw=None,
     if ref_cos is None:
         ref_cos, ref_sin = np.cos(ref_yaw), np.sin(ref_yaw)
     along_track, lateral = to_robot_frame(x - ref_x, y - ref_y, cos_yaw, sin_yaw)
-    return FrameError(along_track, lateral, wrap(yaw - ref_yaw),
+    return FrameError(along_track, lateral, wrap_angle(yaw - ref_yaw),
                       cos_yaw * ref_cos + sin_yaw * ref_sin, sin_yaw * ref_cos - cos_yaw * ref_sin)
 
 
@@ -106,30 +103,6 @@ def gain_arrays(gains_cls, n: int, gains: Optional[Mapping[str, object]]) -> Dic
     return out
 
 
-class BatchGeometric:
-    name = 'geometric_tracker'
-
-    def __init__(self, n: int, gains: Optional[Mapping[str, object]] = None):
-        self.n = n
-        self.gains = gain_arrays(GeometricGains, n, gains)
-        self.reset()
-
-    def reset(self) -> None:
-        self._integral = np.zeros(self.n)
-        self._last_t: Optional[float] = None
-
-    def compute(self, t, odometry, reference: ReferenceStep):
-        g = self.gains
-        e = odometry_error(odometry, reference)
-        if self._last_t is not None and t > self._last_t:
-            self._integral = self._integral + e.along_track * (t - self._last_t)
-        self._last_t = t
-        v_d, omega_d, _ = geometric_law(e.along_track, e.lateral, e.heading, odometry.omega, reference.v,
-                                        reference.omega, self._integral, g['k_x'], g['k_z'], g['alpha'],
-                                        g['k_i'], e.cos_heading, e.sin_heading)
-        return v_d, omega_d
-
-
 class MemorylessBatchLaw:
     """Base of the batch laws without state: validated gain arrays, nothing to reset; a
     subclass's ``command(error, reference, gains)`` is its law on the odometry's frame error."""
@@ -147,25 +120,3 @@ class MemorylessBatchLaw:
         return self.command(odometry_error(odometry, reference), reference, self.gains)
 
 
-class BatchKanayama(MemorylessBatchLaw):
-    name = 'kanayama_tracker'
-    Gains = KanayamaGains
-
-    @staticmethod
-    def command(e: FrameError, reference: ReferenceStep, g):
-        return kanayama_law(e.along_track, e.lateral, e.heading, reference.v, reference.omega,
-                            g['k_x'], g['k_y'], g['k_theta'], e.cos_heading, e.sin_heading)
-
-
-class BatchSmc(MemorylessBatchLaw):
-    name = 'smc_tracker'
-    Gains = SmcTrackerGains
-
-    @staticmethod
-    def command(e: FrameError, reference: ReferenceStep, g):
-        if g['variant'] == 'corrected':
-            v, omega, _ = corrected_law(e, reference, g['k_1'], g['k_2'], g['boundary_layer'],
-                                        g['min_denominator'], e.cos_heading, e.sin_heading)
-        else:
-            v, omega, _ = published_law(e, reference, g['k_1'], g['k_2'], g['boundary_layer'])
-        return v, omega
