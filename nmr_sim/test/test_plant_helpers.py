@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from nmr_msgs_util.geometry import unicycle_step, unicycle_step_scalar, wrap_angle, wrap_scalar
-from nmr_sim.plant import (PRESETS, PlantParams, body_to_wheels, deadband, params_from_preset,
-                           rate_limit, wheels_to_body)
+from nmr_sim.plant import (PRESETS, PlantParams, deadband, params_from_preset,
+                           rate_limit, wheel_setpoints, wheels_to_body)
 
 
 # ---------------------------------------------------------------- deadband
@@ -42,7 +42,7 @@ def test_rate_limit():
 def test_wheel_body_round_trip():
     rng = np.random.default_rng(3)
     v, omega = rng.normal(size=50), rng.normal(size=50)
-    left, right = body_to_wheels(v, omega, 0.1, 0.5)
+    left, right = wheel_setpoints(v, omega, 0.1, 0.5)
     np.testing.assert_allclose(right, (v + omega * 0.25) / 0.1)
     np.testing.assert_allclose(left, (v - omega * 0.25) / 0.1)
     v2, omega2 = wheels_to_body(left, right, 0.1, 0.5)

@@ -16,6 +16,10 @@ import numpy as np
 class _Scalar:
     cos = staticmethod(math.cos)
     sin = staticmethod(math.sin)
+    exp = staticmethod(math.exp)
+    expm1 = staticmethod(math.expm1)
+    sqrt = staticmethod(math.sqrt)
+    maximum = staticmethod(max)
     atan = staticmethod(math.atan)
     copysign = staticmethod(math.copysign)
 
@@ -39,6 +43,10 @@ class _Scalar:
 class _Array:
     cos = staticmethod(np.cos)
     sin = staticmethod(np.sin)
+    exp = staticmethod(np.exp)
+    expm1 = staticmethod(np.expm1)
+    sqrt = staticmethod(np.sqrt)
+    maximum = staticmethod(np.maximum)
     atan = staticmethod(np.arctan)
     copysign = staticmethod(np.copysign)
     sign = staticmethod(np.sign)

@@ -37,6 +37,8 @@ import numpy as np
 
 from nmr_msgs_util.geometry import wrap_angle
 from nmr_sim.plant import PlantParams
+from nmr_sim.plant.signal_path import (deadband, exp_integrals, gauss_markov, limit_wheel_speeds, linear_ode,
+                                      rate_limit, wheel_setpoints)
 
 TWO_PI = 2.0 * math.pi
 SHARED = ('inner_loop', 'wheel_limit_mode', 'max_substep')
@@ -105,24 +107,6 @@ def stack_params(params: Union[PlantParams, Sequence[PlantParams]], n: int | Non
     return out
 
 
-def _exp_integrals(a, h):
-    """exp(-a h), phi1 = int_0^h exp(-a s) ds, phi2 = int_0^h phi1(s) ds (series for small a h)."""
-    x = a * h
-    decay = np.exp(-x)
-    with np.errstate(divide='ignore', invalid='ignore'):
-        phi1 = np.where(x < 1e-3, h * (1.0 - x / 2.0 + x * x / 6.0 - x ** 3 / 24.0 + x ** 4 / 120.0),
-                        -np.expm1(-x) / a)
-        phi2 = np.where(x < 1e-3, h * h * (0.5 - x / 6.0 + x * x / 24.0 - x ** 3 / 120.0 + x ** 4 / 720.0),
-                        (h - phi1) / a)
-    return decay, phi1, phi2
-
-
-def _linear_ode(w0, alpha, a, h):
-    """Vectorised ``diff_drive._linear_ode``: dw/dt = alpha - a w over h (arrays)."""
-    decay, phi1, phi2 = _exp_integrals(a, h)
-    return w0 * decay + alpha * phi1, w0 * phi1 + alpha * phi2
-
-
 def half_angle_rotation(half):
     """(sin(half)/half, cos(half) + i sin(half)) of an array of half arc angles.
 
@@ -147,19 +131,11 @@ def _command(value, n: int) -> np.ndarray:
     return value if value.shape == (n,) else np.broadcast_to(value, (n,))
 
 
-def _deadband(value, width, active: bool):
-    """Seed 001 Sec. 7 deadband: value - width sign(value) if |value| > width, else 0
-    (as sign(value) max(|value| - width, 0), the same floating-point result)."""
-    if not active:
-        return value
-    return np.sign(value) * np.maximum(np.abs(value) - width, 0.0)
-
-
 def _rate_limited(current, target, max_delta, mask, all_on: bool, any_on: bool):
     """(end value, mid-substep value) of the rate limit, only where ``mask``."""
     if not any_on:
         return target, target
-    end = current + np.minimum(np.maximum(target - current, -max_delta), max_delta)
+    end = rate_limit(current, target, max_delta)
     mid = 0.5 * (current + end)
     if all_on:
         return end, mid
@@ -219,8 +195,7 @@ class BatchPlant:
         self._any_deadband = bool((self._deadband_width > 0.0).any())
         self._cache: Dict[float, tuple] = {}
         r, b = p['wheel_radius'], p['track_width']
-        self._half_track = 0.5 * b
-        self._inv_radius = 1.0 / r
+        self._radius, self._track = r, b
         self._wheel_limit = p['max_wheel_speed']
         limited = self._wheel_limit > 0.0
         self._any_wheel_limit = bool(limited.any())
@@ -265,33 +240,20 @@ class BatchPlant:
         if hit is None:
             n_sub = max(1, math.ceil(dt / self.max_substep - 1e-9))
             h = dt / n_sub
-            decay, phi1, phi2 = _exp_integrals(self._a, h)
-            corr = self.p['wheel_noise_correlation_time']
-            n_decay = np.exp(-h / corr)
-            kick = self.p['wheel_speed_noise'] * np.sqrt(-np.expm1(-2.0 * h / corr))
+            decay, phi1, phi2 = exp_integrals(self._a, h)
+            n_decay, kick = gauss_markov(h, self.p['wheel_speed_noise'], self.p['wheel_noise_correlation_time'])
             hit = (n_sub, h, decay, phi1, phi2, n_decay, kick, self._accel_limit * h)
             self._cache[dt] = hit
         return hit
 
     def _setpoints(self, body):
         """Wheel setpoints (2, N) of body velocities (2, N) = (v, omega), with the motor limit."""
-        half = body[1] * self._half_track
-        sp = np.stack((body[0] - half, body[0] + half))
-        sp *= self._inv_radius
+        sp = np.stack(wheel_setpoints(body[0], body[1], self._radius, self._track))
         if not self._any_wheel_limit:
             return sp
-        limit = self._wheel_limit
-        if self.scale_mode:
-            peak = np.abs(sp).max(axis=0)
-            with np.errstate(divide='ignore', invalid='ignore'):
-                scale = np.minimum(limit / peak, 1.0)     # 1 unless peak > limit (x 1.0 is exact)
-            if not self._all_wheel_limit:
-                scale = np.where(limit > 0.0, scale, 1.0)
-            sp *= scale
-            return sp
-        if self._all_wheel_limit:
-            return np.minimum(np.maximum(sp, -limit), limit)
-        return np.where(limit > 0.0, np.clip(sp, -limit, limit), sp)
+        with np.errstate(divide='ignore', invalid='ignore'):   # robots without a limit (0) are kept below
+            limited = np.stack(limit_wheel_speeds(sp[0], sp[1], self._wheel_limit, self.scale_mode))
+        return limited if self._all_wheel_limit else np.where(self._wheel_limit > 0.0, limited, sp)
 
     def _wheel_ode(self, w0, w_sp, h, decay, phi1, phi2):
         """First-order loop with friction and stiction over h, for both wheels (2, N)."""
@@ -329,9 +291,9 @@ class BatchPlant:
             w_inf = al / a
             t0 = np.where(a * h > 1e-12, -np.log(w_inf / (w_inf - wz)) / a, -wz / al)
         t0 = np.minimum(np.maximum(t0, 0.0), h)
-        _, part = _linear_ode(wz, al, a, t0)
+        _, part = linear_ode(wz, al, a, t0)
         moves = np.abs(drive) > friction
-        w_rest, rest = _linear_ode(0.0, drive - friction * np.sign(drive), a, h - t0)
+        w_rest, rest = linear_ode(0.0, drive - friction * np.sign(drive), a, h - t0)
         w1[idx] = np.where(moves, w_rest, 0.0)
         integral[idx] = part + np.where(moves, rest, 0.0)
 
@@ -389,7 +351,8 @@ class BatchPlant:
         command = np.stack((_command(v_cmd, self.n), _command(omega_cmd, self.n)))
         if not math.isfinite(command.sum()):
             raise ValueError('non-finite velocity command')
-        target = _deadband(command, self._deadband_width, self._any_deadband)
+        # [a command delay line would act here, before the deadband, as in DiffDrivePlant]
+        target = deadband(command, self._deadband_width) if self._any_deadband else command
 
         if self._fast_capable_any:
             fast = self._fast_capable & (~self._rate_limited | (self._set == target)).all(axis=0)

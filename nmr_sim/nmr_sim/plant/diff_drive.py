@@ -1,6 +1,7 @@
 """Differential-drive robot with a non-ideal inner velocity loop ("I + Delta").
 
-Signal path of ``step(command, dt)`` (seed 001 Sec. 2, 7; see ``params``)::
+Signal path of ``step(command, dt)`` (seed 001 Sec. 2, 7; see ``params``), each stage a
+function of ``signal_path`` shared with the batch plant::
 
     (v_d, omega_d) -> deadband(d_v, d_omega) -> accel (rate) limit
       -> wheel setpoints w_R = (v + omega b/2)/r, w_L = (v - omega b/2)/r
@@ -38,6 +39,7 @@ from nmr_msgs_util.geometry import unicycle_step_scalar, wrap_scalar
 from nmr_msgs_util.types import VelocityCommand
 
 from .params import PlantParams
+from .signal_path import deadband, gauss_markov, limit_wheel_speeds, linear_ode, rate_limit, wheel_setpoints, wheels_to_body
 
 
 @dataclass(frozen=True)
@@ -76,20 +78,6 @@ def _sign(value: float) -> float:
     return 1.0 if value > 0.0 else (-1.0 if value < 0.0 else 0.0)
 
 
-def _linear_ode(w0: float, alpha: float, a: float, h: float) -> Tuple[float, float]:
-    """dw/dt = alpha - a w, a >= 0, over h: (w(h), integral of w over [0, h])."""
-    x = a * h
-    if x < 1e-3:
-        phi1 = h * (1.0 - x / 2.0 + x * x / 6.0 - x ** 3 / 24.0 + x ** 4 / 120.0)
-        phi2 = h * h * (0.5 - x / 6.0 + x * x / 24.0 - x ** 3 / 120.0 + x ** 4 / 720.0)
-        decay = math.exp(-x)
-    else:
-        decay = math.exp(-x)
-        phi1 = -math.expm1(-x) / a
-        phi2 = (h - phi1) / a
-    return w0 * decay + alpha * phi1, w0 * phi1 + alpha * phi2
-
-
 def _wheel_ode(w0: float, w_sp: float, stiffness: float, torque: float, inertia: float,
                coulomb: float, viscous: float, h: float) -> Tuple[float, float]:
     """J dw/dt = stiffness (w_sp - w) + torque - coulomb sign(w) - viscous w, with stiction.
@@ -105,7 +93,7 @@ def _wheel_ode(w0: float, w_sp: float, stiffness: float, torque: float, inertia:
         direction = 1.0 if w0 > 0.0 else -1.0
     a = (stiffness + viscous) / inertia
     alpha = (drive_at_rest - coulomb * direction) / inertia
-    w1, integral = _linear_ode(w0, alpha, a, h)
+    w1, integral = linear_ode(w0, alpha, a, h)
     if coulomb > 0.0 and w1 * direction < 0.0:
         # decelerated through zero: friction stops the wheel at t0
         if a * h > 1e-12:
@@ -114,7 +102,7 @@ def _wheel_ode(w0: float, w_sp: float, stiffness: float, torque: float, inertia:
         else:
             t0 = -w0 / alpha
         t0 = min(max(t0, 0.0), h)
-        _, integral = _linear_ode(w0, alpha, a, t0)
+        _, integral = linear_ode(w0, alpha, a, t0)
         w1, rest = _wheel_ode(0.0, w_sp, stiffness, torque, inertia, coulomb, viscous, h - t0)
         integral += rest
     return w1, integral
@@ -166,20 +154,9 @@ class DiffDrivePlant:
     # --------------------------------------------------------------- helpers
     def _wheel_setpoints(self, v: float, omega: float) -> Tuple[float, float]:
         p = self.params
-        half = 0.5 * omega * p.track_width
-        left = (v - half) / p.wheel_radius
-        right = (v + half) / p.wheel_radius
-        limit = p.max_wheel_speed
-        if limit > 0.0:
-            if p.wheel_limit_mode == 'scale':
-                peak = max(abs(left), abs(right))
-                if peak > limit:
-                    scale = limit / peak
-                    left *= scale
-                    right *= scale
-            else:
-                left = min(max(left, -limit), limit)
-                right = min(max(right, -limit), limit)
+        left, right = wheel_setpoints(v, omega, p.wheel_radius, p.track_width)
+        if p.max_wheel_speed > 0.0:
+            return limit_wheel_speeds(left, right, p.max_wheel_speed, p.wheel_limit_mode == 'scale')
         return left, right
 
     def _body(self, left: float, right: float, truth: bool) -> Tuple[float, float]:
@@ -192,7 +169,7 @@ class DiffDrivePlant:
         else:
             r = p.wheel_radius * (1.0 + p.odom_scale_error)
             b = p.track_width * (1.0 + p.odom_track_error)
-        return r * (right + left) * 0.5, r * (right - left) / b
+        return wheels_to_body(left, right, r, b)
 
     def _advance_poses(self, mean_left: float, mean_right: float, h: float) -> None:
         v, omega = self._body(mean_left, mean_right, True)
@@ -226,8 +203,8 @@ class DiffDrivePlant:
             raise ValueError(f'dt must be finite and > 0, got {dt!r}')
         p = self.params
         d_v, d_w = p.deadband_linear, p.deadband_angular
-        target_v = v_cmd - d_v * _sign(v_cmd) if abs(v_cmd) > d_v else 0.0
-        target_omega = omega_cmd - d_w * _sign(omega_cmd) if abs(omega_cmd) > d_w else 0.0
+        # [a command delay line (command_delay) would act here, before the deadband, as in BatchPlant]
+        target_v, target_omega = deadband(v_cmd, d_v), deadband(omega_cmd, d_w)
 
         ideal_loop = p.inner_loop == 'first_order' and p.velocity_time_constant == 0.0
         noisy = p.wheel_speed_noise > 0.0
@@ -249,20 +226,17 @@ class DiffDrivePlant:
         inertia, coulomb, viscous = p.wheel_inertia, p.coulomb_friction, p.viscous_friction
         tau = p.velocity_time_constant
         if noisy:
-            decay = math.exp(-h / p.wheel_noise_correlation_time)
-            kick = p.wheel_speed_noise * math.sqrt(-math.expm1(-2.0 * h / p.wheel_noise_correlation_time))
+            decay, kick = gauss_markov(h, p.wheel_speed_noise, p.wheel_noise_correlation_time)
         for _ in range(n):
             # body setpoint: rate limit, mid-substep value
             v0, w0 = self._set_v, self._set_omega
             if limit_v:
-                step_v = p.accel_limit_v * h
-                v1 = v0 + min(max(target_v - v0, -step_v), step_v)
+                v1 = rate_limit(v0, target_v, p.accel_limit_v * h)
                 v_mid = 0.5 * (v0 + v1)
             else:
                 v1 = v_mid = target_v
             if limit_w:
-                step_w = p.accel_limit_omega * h
-                w1 = w0 + min(max(target_omega - w0, -step_w), step_w)
+                w1 = rate_limit(w0, target_omega, p.accel_limit_omega * h)
                 w_mid = 0.5 * (w0 + w1)
             else:
                 w1 = w_mid = target_omega
