@@ -15,7 +15,7 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-ruamel.yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- rosbags and mcap come from PyPI (requirements.txt): rosdistro has no key for them -->
 

@@ -60,7 +60,7 @@ class Probe:
     """One rclpy node on its own context and executor, spun only while waiting."""
 
     def __init__(self, domain_id: int, name: str = 'probe'):
-        # the same discovery setting as every node process of the test (ENVIRONMENT.md)
+        # the same discovery setting as every node process of the test (see tests/conftest.py and nmr_sim.process_runner.allocate_domain)
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         os.environ.pop('ROS_LOCALHOST_ONLY', None)
         self.domain_id = domain_id

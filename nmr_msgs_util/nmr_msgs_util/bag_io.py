@@ -10,7 +10,7 @@ decoded by the CDR schema only.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Dict, Iterable, Iterator, NamedTuple, Optional
+from typing import Iterable, Iterator, NamedTuple, Optional
 
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
@@ -49,9 +49,3 @@ def read_messages(path: Path | str, topics: Optional[Iterable[str]] = None) -> I
         raise BagError(f'{path}: not a readable rosbag2 bag ({type(exc).__name__}: {exc})') from None
 
 
-def topic_counts(path: Path | str) -> Dict[str, int]:
-    try:
-        with Reader(Path(path)) as reader:
-            return {c.topic: c.msgcount for c in reader.connections}
-    except Exception as exc:
-        raise BagError(f'{path}: not a readable rosbag2 bag ({type(exc).__name__}: {exc})') from None

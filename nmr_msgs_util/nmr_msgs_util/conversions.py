@@ -1,6 +1,6 @@
 """ROS message <-> core type conversions (message types only, no rclpy).
 
-Conventions (DESIGN.md topic contract, REP-103/105):
+Conventions (the topic contract of README.md, section Topics; REP-103/105):
 * poses are in ``odom``; twists in the body frame (``base_link`` or the
   reference's own body frame): linear.x = v (m/s), angular.z = omega (rad/s);
 * ``reference`` is nav_msgs/Odometry carrying p_ref and (v_ref, omega_ref);

@@ -161,9 +161,6 @@ class SplitBagWriter:
         self.counts[topic] = 0
         self._file.channel(self._topics[topic])
 
-    def has_topic(self, topic: str) -> bool:
-        return topic in self._topics
-
     def _must_split(self, timestamp_ns: int, size: int) -> bool:
         f = self._file
         if f.count == 0:

@@ -82,7 +82,7 @@ class TrackingError:
 
     along_track (m): error in driving direction (seed 001's dx^v);
     lateral (m): error to the robot's left (dy^v);
-    heading (rad): yaw - yaw_ref wrapped to (-pi, pi] (dphi^v).
+    heading (rad): yaw - yaw_ref wrapped to [-pi, pi) (dphi^v, ``geometry.wrap_angle``).
     A positive lateral error means the robot is left of the reference.
     """
 
@@ -93,7 +93,7 @@ class TrackingError:
 
 @dataclass(frozen=True)
 class ControllerOutput:
-    """Result of one ``Controller.compute`` call.
+    """Result of one ``Law.compute`` call (``nmr_controllers.interface``).
 
     ``diagnostics`` carries law-specific internals (sliding variables,
     observer estimates, ...) by descriptive name, for logging only.

@@ -77,6 +77,7 @@ import math
 from dataclasses import dataclass
 
 from nmr_controllers.interface import MemorylessLaw
+from nmr_controllers.laws.elementwise import _Scalar
 from nmr_msgs_util.gains import choice, gain, validate
 from nmr_msgs_util.geometry import robot_frame_error, wrap_angle
 from nmr_msgs_util.types import ControllerOutput, ReferenceSample, RobotState, VelocityCommand
@@ -103,16 +104,17 @@ class SmcStabilizerGains:
 
 
 def chained_coordinates(state: RobotState, setpoint: ReferenceSample):
-    """(x0, x1, x2) of eq. (2) for the pose relative to the set-point."""
+    """Eq. (2) for the pose relative to the set-point: ``(x0, x1, x2, x, y)``.
+
+    x0 = theta = wrap(yaw - yaw_sp) (rad), x1 = x sin(theta) - y cos(theta) (m),
+    x2 = x cos(theta) + y sin(theta) (m), and (x, y) the position in the
+    set-point's frame (m), which the 'converging' variant uses.
+    """
     c0, s0 = math.cos(setpoint.yaw), math.sin(setpoint.yaw)
     dx, dy = state.x - setpoint.x, state.y - setpoint.y
     x, y = c0 * dx + s0 * dy, -s0 * dx + c0 * dy
     theta = float(wrap_angle(state.yaw - setpoint.yaw))
     return theta, x * math.sin(theta) - y * math.cos(theta), x * math.cos(theta) + y * math.sin(theta), x, y
-
-
-def _sat(value: float) -> float:
-    return max(-1.0, min(1.0, value))
 
 
 class SmcStabilizer(MemorylessLaw):
@@ -129,7 +131,7 @@ class SmcStabilizer(MemorylessLaw):
             beta = math.copysign(1.0, x0) if abs(x0) > eps else x0
             u0 = -g.k_0 * beta
             sigma = g.k_1 * x1 + g.k_2 * x2
-            u1 = (-g.k_1 * u0 * x2 - g.a * _sat(sigma / eps)) / g.k_2
+            u1 = (-g.k_1 * u0 * x2 - g.a * _Scalar.sat(sigma / eps)) / g.k_2
             v, omega = u1, u0
             diagnostics['sigma'] = sigma
         else:

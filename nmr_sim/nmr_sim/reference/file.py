@@ -124,9 +124,9 @@ def _read_csv(path):
 
 
 def _read_yaml(path):
-    import yaml
+    from ruamel.yaml import YAML   # the suite's one YAML library (also the bags' metadata)
     with open(path) as handle:
-        data = yaml.safe_load(handle)
+        data = YAML(typ='safe', pure=True).load(handle)
     if isinstance(data, dict) and 'waypoints' in data:
         data = data['waypoints']
     if data is None:
