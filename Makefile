@@ -15,13 +15,13 @@ RUN := source $(VENV)/bin/activate && source install/setup.bash &&
 .PHONY: demo test bench reproduce soak clean
 
 demo: install/.built
-	$(RUN) python -m nmr_sim.demo $(ARGS)
+	$(RUN) python -m nmr_sim.studies.demo $(ARGS)
 
 test: install/.built
 	$(RUN) python -m pytest $(PYTEST_ARGS)
 
 reproduce: install/.built
-	$(RUN) python -m nmr_sim.reproduce $(ARGS)
+	$(RUN) python -m nmr_sim.studies.reproduce $(ARGS)
 
 bench: install/.built
 	$(RUN) python bench/run_all.py $(ARGS)

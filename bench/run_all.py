@@ -39,11 +39,11 @@ from nmr_msgs_util.errors import NmrError
 from nmr_msgs_util.types import ReferenceSample, RobotState, VelocityCommand
 from nmr_sim.batch import BATCH_LAWS, BatchPlant, batch_law, monte_carlo, summarise_batch
 from nmr_sim.core_loop import run_closed_loop
-from nmr_sim.fleet import cross_talk_problems, run_fleet
+from nmr_sim.studies.fleet import cross_talk_problems, run_fleet
 from nmr_sim.plant import PRESETS, DiffDrivePlant, params_from_preset
 from nmr_sim.reference import make_reference
-from nmr_sim.process_runner import allocate_domain
-from nmr_sim.scenario import Scenario
+from nmr_sim.studies.process_runner import allocate_domain
+from nmr_sim.studies.scenario import Scenario
 
 
 

@@ -22,8 +22,8 @@ from rosgraph_msgs.msg import Clock
 
 from nmr_msgs_util.conversions import NS_PER_S, stamp_to_ns
 from nmr_msgs_util.errors import NmrError
-from nmr_sim.process_runner import ProcessGroup, allocate_domain
-from nmr_sim.scenario import Scenario, closed_loop_nodes
+from nmr_sim.studies.process_runner import ProcessGroup, allocate_domain
+from nmr_sim.studies.scenario import Scenario, closed_loop_nodes
 
 PLANT = 'diff_drive_sim'
 

@@ -24,10 +24,10 @@ setup(
         'console_scripts': [
             'diff_drive_sim = nmr_sim.plant_node:main',
             'reference_trajectory = nmr_sim.reference_node:main',
-            'demo = nmr_sim.demo:main',
-            'sweep = nmr_sim.sweep:main',
-            'monte_carlo = nmr_sim.monte_carlo:main',
-            'reproduce = nmr_sim.reproduce:main',
+            'demo = nmr_sim.studies.demo:main',
+            'sweep = nmr_sim.studies.sweep:main',
+            'monte_carlo = nmr_sim.studies.monte_carlo:main',
+            'reproduce = nmr_sim.studies.reproduce:main',
         ],
     },
 )

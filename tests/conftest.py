@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 
 from nmr_msgs_util.series import load_run
-from nmr_sim.demo import run_scenario
-from nmr_sim.process_runner import allocate_domain
-from nmr_sim.scenario import Scenario
+from nmr_sim.studies.demo import run_scenario
+from nmr_sim.studies.process_runner import allocate_domain
+from nmr_sim.studies.scenario import Scenario
 
 
 @pytest.fixture

@@ -26,7 +26,7 @@ from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 
-from nmr_sim.process_runner import ProcessGroup, allocate_domain
+from nmr_sim.studies.process_runner import ProcessGroup, allocate_domain
 
 DEFAULT_TIMEOUT = 20.0  # s: discovery takes up to 2.7 s unloaded; the machine is shared
 NS = 1e-9
@@ -60,7 +60,7 @@ class Probe:
     """One rclpy node on its own context and executor, spun only while waiting."""
 
     def __init__(self, domain_id: int, name: str = 'probe'):
-        # the same discovery setting as every node process of the test (see tests/conftest.py and nmr_sim.process_runner.allocate_domain)
+        # the same discovery setting as every node process of the test (see tests/conftest.py and nmr_sim.studies.process_runner.allocate_domain)
         os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
         os.environ.pop('ROS_LOCALHOST_ONLY', None)
         self.domain_id = domain_id

@@ -13,7 +13,7 @@ import pytest
 from std_msgs.msg import UInt32
 
 from nmr_msgs_util.bag_io import read_messages
-from nmr_sim.process_runner import NodeSpec, ProcessGroup, executable_path
+from nmr_sim.studies.process_runner import NodeSpec, ProcessGroup, executable_path
 from ros_probe import Probe, wait_for_log
 
 pytestmark = pytest.mark.integration

@@ -15,7 +15,7 @@ import pytest
 from nmr_msgs_util.bag_io import TYPESTORE, BagError, read_messages
 from nmr_msgs_util.conversions import NS_PER_S, stamp_to_ns
 from nmr_msgs_util.mcap_bag import SplitBagWriter, iter_raw
-from nmr_sim.process_runner import NodeSpec, ProcessGroup, executable_path
+from nmr_sim.studies.process_runner import NodeSpec, ProcessGroup, executable_path
 
 pytestmark = pytest.mark.integration
 

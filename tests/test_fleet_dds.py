@@ -10,8 +10,8 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
-from nmr_sim.fleet import cross_talk_problems, robot_nodes, robot_scenario, run_fleet
-from nmr_sim.scenario import Scenario
+from nmr_sim.studies.fleet import cross_talk_problems, robot_nodes, robot_scenario, run_fleet
+from nmr_sim.studies.scenario import Scenario
 
 pytestmark = pytest.mark.integration
 

@@ -8,7 +8,7 @@ from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 
 from nmr_msgs_util import conversions as conv
-from nmr_sim.process_runner import NodeSpec
+from nmr_sim.studies.process_runner import NodeSpec
 from ros_probe import nodes, probe, wait_for_exit  # noqa: F401 (fixtures)
 
 pytestmark = pytest.mark.integration

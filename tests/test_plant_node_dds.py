@@ -14,8 +14,8 @@ from nav_msgs.msg import Odometry
 
 from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.types import VelocityCommand
-from nmr_sim.process_runner import NodeSpec
-from nmr_sim.scenario import Scenario, closed_loop_nodes
+from nmr_sim.studies.process_runner import NodeSpec
+from nmr_sim.studies.scenario import Scenario, closed_loop_nodes
 from ros_probe import NS, Probe, finite, nodes, probe, stamp_s, wait_for_exit, wait_for_log  # noqa: F401 (fixtures)
 
 pytestmark = pytest.mark.integration

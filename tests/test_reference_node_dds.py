@@ -9,7 +9,7 @@ from nav_msgs.msg import Odometry, Path
 from rclpy.qos import DurabilityPolicy, QoSProfile
 
 from nmr_msgs_util import conversions as conv
-from nmr_sim.process_runner import NodeSpec
+from nmr_sim.studies.process_runner import NodeSpec
 from nmr_sim.reference import make_reference
 from ros_probe import nodes, probe  # noqa: F401 (fixtures)
 

@@ -3,8 +3,8 @@
     ros2 launch nmr_sim closed_loop.launch.py controller:=smc_tracker trajectory:=mart
     ros2 launch nmr_sim closed_loop.launch.py lockstep:=true duration:=30.0 bag:=bags/run1
 
-The node list comes from nmr_sim.scenario.closed_loop_nodes, the same function
-the demo and the integration tests run through nmr_sim.process_runner, so the
+The node list comes from nmr_sim.studies.scenario.closed_loop_nodes, the same function
+the demo and the integration tests run through nmr_sim.studies.process_runner, so the
 launch file and the demo start identical processes with identical parameters.
 """
 from launch import LaunchDescription
@@ -14,7 +14,7 @@ from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from nmr_sim.scenario import Scenario, closed_loop_nodes
+from nmr_sim.studies.scenario import Scenario, closed_loop_nodes
 
 ARGUMENTS = {
     'controller': ('geometric_tracker', 'controller executable of nmr_controllers'),

@@ -3,7 +3,7 @@ import json
 
 import pytest
 
-from nmr_sim.monte_carlo import main
+from nmr_sim.studies.monte_carlo import main
 
 
 def test_writes_distributions_for_every_controller(tmp_path, capsys):

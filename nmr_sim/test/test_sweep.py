@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from nmr_sim.sweep import main
+from nmr_sim.studies.sweep import main
 
 
 def test_small_grid_writes_csv_json_and_plot(tmp_path, capsys):

@@ -411,18 +411,8 @@ class BatchPlant:
         i = 0 if truth else 1
         return (self._cv_l[i] * left + self._cv_r[i] * right, self._cw_l[i] * left + self._cw_r[i] * right)
 
-    @property
-    def v(self):
-        return self._body(True)[0]
-
-    @property
-    def omega(self):
-        return self._body(True)[1]
-
-    @property
-    def odom_v(self):
-        return self._body(False)[0]
-
-    @property
-    def odom_omega(self):
-        return self._body(False)[1]
+    # body velocities (N,) from the measured wheel speeds: truth (slip) and odometry (calibration)
+    v = property(lambda self: self._body(True)[0])
+    omega = property(lambda self: self._body(True)[1])
+    odom_v = property(lambda self: self._body(False)[0])
+    odom_omega = property(lambda self: self._body(False)[1])

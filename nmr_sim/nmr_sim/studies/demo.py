@@ -19,8 +19,8 @@ from nmr_msgs_util.errors import NmrError
 from nmr_msgs_util.metrics import tracking_metrics
 from nmr_msgs_util.plots import plot_run
 from nmr_msgs_util.series import load_run
-from nmr_sim.process_runner import ProcessGroup, allocate_domain
-from nmr_sim.scenario import Scenario, closed_loop_nodes
+from nmr_sim.studies.process_runner import ProcessGroup, allocate_domain
+from nmr_sim.studies.scenario import Scenario, closed_loop_nodes
 
 PLANT = 'diff_drive_sim'
 

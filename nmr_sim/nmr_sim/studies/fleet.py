@@ -1,6 +1,6 @@
 """Many robots over DDS in one ROS domain: /robot1 ... /robotN, each a full closed loop.
 
-Each robot is the ``nmr_sim.scenario`` node set (reference, controller,
+Each robot is the ``nmr_sim.studies.scenario`` node set (reference, controller,
 plant, optional recorder) under its own namespace, with its own reference
 (a circle shifted by ``spacing`` metres per robot), initial pose and seed.
 All topics are relative, so the namespace separates them; the one absolute
@@ -34,8 +34,8 @@ from nmr_msgs_util.bag_io import read_messages
 from nmr_msgs_util.errors import NmrError
 from nmr_msgs_util.metrics import tracking_metrics
 from nmr_msgs_util.series import load_run
-from nmr_sim.process_runner import NodeSpec, ProcessGroup, allocate_domain
-from nmr_sim.scenario import Scenario, closed_loop_nodes
+from nmr_sim.studies.process_runner import NodeSpec, ProcessGroup, allocate_domain
+from nmr_sim.studies.scenario import Scenario, closed_loop_nodes
 
 PLANT = 'diff_drive_sim'
 PLANT_DONE = ']: done: simulated '  # node_main's log line of a Completed plant
@@ -128,6 +128,114 @@ def _cpu_seconds(pid: int) -> Optional[float]:
     return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
+def _fleet_base(base: Scenario, n: int) -> Scenario:
+    """Discovery of 4 n participants on one host takes long on a loaded machine: give the
+    plants' first lockstep step time (the plant's own default is 60 s) and the first answers,
+    while discovery is still going on, more than the default 5 s."""
+    if not base.lockstep:
+        return base
+    return dataclasses.replace(base, plant_parameters={
+        'startup_timeout': max(60.0, 20.0 * n), 'lockstep_timeout': max(5.0, 10.0 * n),
+        **base.plant_parameters})
+
+
+def _fleet_environment(n: int) -> Dict[str, str]:
+    """The Fast DDS profile for more than 32 processes per domain (unless the caller set one)."""
+    if 4 * n > 32 and 'FASTRTPS_DEFAULT_PROFILES_FILE' not in os.environ:
+        return {'FASTRTPS_DEFAULT_PROFILES_FILE': str(
+            Path(get_package_share_directory('nmr_sim')) / 'config' / 'fastdds_many_participants.xml')}
+    return {}
+
+
+def _sample_cpu(groups, cpu: List[Dict[str, float]]) -> None:
+    for k, g in enumerate(groups):
+        for name, proc in g.processes.items():
+            seconds = _cpu_seconds(proc.pid)
+            if seconds is not None:
+                cpu[k][name] = seconds
+
+
+def _check_alive(groups) -> None:
+    """NmrError naming the first node that exited early (a plant may exit once done)."""
+    for k, g in enumerate(groups, 1):
+        for name, proc in g.processes.items():
+            if proc.poll() is not None and (name != PLANT or (proc.returncode != 0 and not _plant_done(g))):
+                raise NmrError(f'robot{k}/{name} exited early (code {proc.returncode}):\n'
+                               + '\n'.join(g.log(name).splitlines()[-15:]))
+
+
+def _wait_until_done(groups, timeout: float, work_dir: Path) -> List[Dict[str, float]]:
+    """Poll until every plant is done; returns the CPU seconds per robot and process.
+
+    A plant is done when it exits, or when it logged completion but has not exited
+    PLANT_EXIT_GRACE_S later: hung in its DDS teardown (it is stopped with the rest)."""
+    n = len(groups)
+    deadline = time.monotonic() + timeout
+    cpu: List[Dict[str, float]] = [{} for _ in groups]
+    done = [False] * n
+    done_logged_at: List[Optional[float]] = [None] * n
+    next_log_check = 0.0
+    while not all(done):
+        _sample_cpu(groups, cpu)
+        if time.monotonic() > deadline:
+            raise NmrError(f'fleet of {n} did not finish within {timeout} s '
+                           f'(robots not done: {[k + 1 for k in range(n) if not done[k]]}); '
+                           f'logs in {work_dir / "logs"}')
+        _check_alive(groups)
+        now = time.monotonic()
+        check_logs = now >= next_log_check
+        for k, g in enumerate(groups):
+            if done_logged_at[k] is None and check_logs and _plant_done(g):
+                done_logged_at[k] = now
+            done[k] = done[k] or g.processes[PLANT].poll() is not None or (
+                done_logged_at[k] is not None and now - done_logged_at[k] > PLANT_EXIT_GRACE_S)
+        if check_logs:
+            next_log_check = now + 0.5
+        time.sleep(0.05)  # polling child processes, not synchronising on ROS
+    return cpu
+
+
+def _plants_stopped_after_done(groups, codes, work_dir: Path) -> List[int]:
+    """Robots whose plant completed and was then stopped by a signal (its data is all there);
+    NmrError for a plant that failed."""
+    hung_in_shutdown = []
+    for k, (g, c) in enumerate(zip(groups, codes), 1):
+        if c[PLANT] != 0:
+            if c[PLANT] < 0 and _plant_done(g):
+                hung_in_shutdown.append(k)
+                continue
+            raise NmrError(f'robot{k}: the plant failed (code {c[PLANT]}):\n'
+                           + (work_dir / 'logs' / f'robot{k}' / f'{PLANT}.log').read_text()[-2000:])
+    return hung_in_shutdown
+
+
+def _evaluate_bag(s: Scenario, settle_time: float) -> Dict[str, object]:
+    """One robot's recorded figures: step rate, metrics, lanes and foreign topics."""
+    bag, ns = Path(s.bag), s.namespace
+    topics = {m.topic for m in read_messages(bag)}
+    run = load_run(bag, ns)
+    return {
+        'bag': str(bag),
+        'foreign_topics': sorted(t for t in topics if not t.startswith(ns + '/')),
+        'rate': bag_step_rate(bag, f'{ns}/ground_truth'),
+        'metrics': _metrics(run, min(settle_time, s.duration / 2)),
+        'x_range': [float(run.ground_truth.x.min()), float(run.ground_truth.x.max())],
+        'reference_x_range': [float(run.reference.x.min()), float(run.reference.x.max())],
+        'ground_truth_steps': len(run.ground_truth),
+    }
+
+
+def _aggregate_rates(robots: List[Dict[str, object]]) -> Dict[str, float]:
+    rates = [r['rate'] for r in robots]
+    first, last = min(r['first_s'] for r in rates), max(r['last_s'] for r in rates)
+    total = sum(r['messages'] - 1 for r in rates)
+    return {
+        'per_robot_steps_per_s_mean': float(np.mean([r['steps_per_s'] for r in rates])),
+        'per_robot_steps_per_s_min': float(np.min([r['steps_per_s'] for r in rates])),
+        'aggregate_steps_per_s': total / (last - first) if last > first else float('nan'),
+    }
+
+
 def run_fleet(n: int, base: Scenario, domain_id: int, work_dir: Path, timeout: float = 300.0,
               spacing: float = 5.0, record: bool = True, own_clock: bool = True,
               settle_time: float = 5.0) -> Dict[str, object]:
@@ -145,21 +253,11 @@ def run_fleet(n: int, base: Scenario, domain_id: int, work_dir: Path, timeout: f
     if base.duration <= 0:
         raise NmrError('a fleet run needs a finite duration')
     work_dir = Path(work_dir)
-    bag_dir = work_dir / 'bags' if record else None
-    # discovery of 4 n participants on one host takes long on a loaded machine: give the
-    # plants' first lockstep step time (the plant's own default is 60 s)
-    # (and the first answers, while discovery is still going on, more than the default 5 s)
-    if base.lockstep:
-        base = dataclasses.replace(base, plant_parameters={
-            'startup_timeout': max(60.0, 20.0 * n), 'lockstep_timeout': max(5.0, 10.0 * n),
-            **base.plant_parameters})
-    scenarios = [robot_scenario(base, k, spacing, bag_dir) for k in range(1, n + 1)]
+    base = _fleet_base(base, n)
+    scenarios = [robot_scenario(base, k, spacing, work_dir / 'bags' if record else None) for k in range(1, n + 1)]
     started = time.monotonic()
     with ExitStack() as stack:
-        env = {}
-        if 4 * n > 32 and 'FASTRTPS_DEFAULT_PROFILES_FILE' not in os.environ:
-            env['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(
-                Path(get_package_share_directory('nmr_sim')) / 'config' / 'fastdds_many_participants.xml')
+        env = _fleet_environment(n)
         groups = [stack.enter_context(ProcessGroup(domain_id, work_dir / 'logs' / f'robot{k}', env))
                   for k in range(1, n + 1)]
         # on any exit: stop every robot's processes at once (runs before the groups' own
@@ -168,81 +266,18 @@ def run_fleet(n: int, base: Scenario, domain_id: int, work_dir: Path, timeout: f
         for group, s in zip(groups, scenarios):
             for spec in robot_nodes(s, own_clock):
                 group.start(spec)
-        deadline = time.monotonic() + timeout
-        cpu: List[Dict[str, float]] = [{} for _ in groups]
-        done = [False] * n
-        done_logged_at: List[Optional[float]] = [None] * n
-        next_log_check = 0.0
-        while not all(done):
-            for k, g in enumerate(groups):
-                for name, proc in g.processes.items():
-                    seconds = _cpu_seconds(proc.pid)
-                    if seconds is not None:
-                        cpu[k][name] = seconds
-            if time.monotonic() > deadline:
-                raise NmrError(f'fleet of {n} did not finish within {timeout} s '
-                               f'(robots not done: {[k + 1 for k in range(n) if not done[k]]}); '
-                               f'logs in {work_dir / "logs"}')
-            for k, g in enumerate(groups, 1):
-                for name, proc in g.processes.items():
-                    if proc.poll() is not None and (name != PLANT or (proc.returncode != 0 and not _plant_done(g))):
-                        raise NmrError(f'robot{k}/{name} exited early (code {proc.returncode}):\n'
-                                       + '\n'.join(g.log(name).splitlines()[-15:]))
-            now = time.monotonic()
-            check_logs = now >= next_log_check
-            for k, g in enumerate(groups):
-                # a plant is done when it exits, or when it logged completion but has not
-                # exited PLANT_EXIT_GRACE_S later: hung in its DDS teardown (it is stopped
-                # with the rest below)
-                if done_logged_at[k] is None and check_logs and _plant_done(g):
-                    done_logged_at[k] = now
-                done[k] = done[k] or g.processes[PLANT].poll() is not None or (
-                    done_logged_at[k] is not None and now - done_logged_at[k] > PLANT_EXIT_GRACE_S)
-            if check_logs:
-                next_log_check = now + 0.5
-            time.sleep(0.05)  # polling child processes, not synchronising on ROS
+        cpu = _wait_until_done(groups, timeout, work_dir)
         _stop_all_at_once(groups)
         codes = [g.stop_all() for g in groups]
     wall = time.monotonic() - started
-    hung_in_shutdown = []
-    for k, (g, c) in enumerate(zip(groups, codes), 1):
-        if c[PLANT] != 0:
-            if c[PLANT] < 0 and _plant_done(g):
-                hung_in_shutdown.append(k)  # completed, then stopped by a signal: the data is all there
-                continue
-            raise NmrError(f'robot{k}: the plant failed (code {c[PLANT]}):\n'
-                           + (work_dir / 'logs' / f'robot{k}' / f'{PLANT}.log').read_text()[-2000:])
-    robots = []
-    for k, s in enumerate(scenarios, 1):
-        entry: Dict[str, object] = {'namespace': s.namespace, 'exit_codes': codes[k - 1],
-                                    'cpu_s': cpu[k - 1]}
-        if record:
-            bag = Path(s.bag)
-            ns = s.namespace
-            topics = {m.topic for m in read_messages(bag)}
-            run = load_run(bag, ns)
-            entry.update({
-                'bag': str(bag),
-                'foreign_topics': sorted(t for t in topics if not t.startswith(ns + '/')),
-                'rate': bag_step_rate(bag, f'{ns}/ground_truth'),
-                'metrics': _metrics(run, min(settle_time, base.duration / 2)),
-                'x_range': [float(run.ground_truth.x.min()), float(run.ground_truth.x.max())],
-                'reference_x_range': [float(run.reference.x.min()), float(run.reference.x.max())],
-                'ground_truth_steps': len(run.ground_truth),
-            })
-        robots.append(entry)
+    hung_in_shutdown = _plants_stopped_after_done(groups, codes, work_dir)
+    robots = [{'namespace': s.namespace, 'exit_codes': codes[k], 'cpu_s': cpu[k],
+               **(_evaluate_bag(s, settle_time) if record else {})} for k, s in enumerate(scenarios)]
     result: Dict[str, object] = {'robots_n': n, 'lockstep': base.lockstep, 'rate_hz': base.rate,
                                  'duration_s': base.duration, 'wall_s': wall, 'robots': robots,
                                  'plants_stopped_after_done': hung_in_shutdown}
     if record:
-        rates = [r['rate'] for r in robots]
-        first, last = min(r['first_s'] for r in rates), max(r['last_s'] for r in rates)
-        total = sum(r['messages'] - 1 for r in rates)
-        result.update({
-            'per_robot_steps_per_s_mean': float(np.mean([r['steps_per_s'] for r in rates])),
-            'per_robot_steps_per_s_min': float(np.min([r['steps_per_s'] for r in rates])),
-            'aggregate_steps_per_s': total / (last - first) if last > first else float('nan'),
-        })
+        result.update(_aggregate_rates(robots))
     return result
 
 

@@ -36,7 +36,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Dict, List
 
-from nmr_sim.scenario import Scenario
+from nmr_sim.studies.scenario import Scenario
 
 TOPICS = ('cmd_vel', 'ground_truth', 'reference', 'tracking_error')
 

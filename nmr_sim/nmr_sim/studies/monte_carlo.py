@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Dict, Optional, Sequence
 
 from nmr_sim.batch.montecarlo import CONTROLLERS, INITIAL_ERROR, PERTURBATIONS, monte_carlo
-from nmr_sim.cli import OneLineErrorParser, add_batch_arguments, progress_bar
+from nmr_sim.studies.cli import OneLineErrorParser, add_batch_arguments, progress_bar
 
 __doc__ = __doc__.format(
     perturbations=', '.join(f'{k} {lo:g} .. {hi:g}' for k, (lo, hi) in PERTURBATIONS.items()),

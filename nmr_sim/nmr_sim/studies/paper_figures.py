@@ -7,7 +7,7 @@ from typing import Dict
 import numpy as np
 
 from nmr_msgs_util.series import RunSeries, tracking_errors
-from nmr_sim.paper_cases import Case, Figure
+from nmr_sim.studies.paper_cases import Case, Figure
 
 
 def _pyplot():

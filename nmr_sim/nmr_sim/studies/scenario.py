@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 from typing import Dict, List, Optional
 
 from nmr_controllers.interface import law_class
-from nmr_sim.process_runner import NodeSpec
+from nmr_sim.studies.process_runner import NodeSpec
 
 # What the recorder keeps of a run: enough for metrics, plots and replay.
 RECORDED_TOPICS = ('cmd_vel', 'odom', 'ground_truth', 'reference', 'reference_accel', 'tracking_error',

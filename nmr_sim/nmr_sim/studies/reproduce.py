@@ -1,6 +1,6 @@
 """``ros2 run nmr_sim reproduce``: every scenario of both seed papers, recorded, plotted, judged.
 
-Runs each case of ``nmr_sim.paper_cases`` as a lockstep closed loop over DDS
+Runs each case of ``nmr_sim.studies.paper_cases`` as a lockstep closed loop over DDS
 (plant, reference, controller and recorder as separate processes), records
 its bag under ``--out`` (default bags/reproduce), writes one PNG per figure
 of the papers, and prints the papers' claims with the measured number and a
@@ -23,10 +23,10 @@ import numpy as np
 
 from nmr_msgs_util.errors import NmrError
 from nmr_msgs_util.series import RunSeries, load_run, tracking_errors
-from nmr_sim.demo import fresh_bag_dir, run_scenario
-from nmr_sim.process_runner import allocate_domain
-from nmr_sim.paper_cases import FIGURES, Case, cases
-from nmr_sim.paper_figures import draw
+from nmr_sim.studies.demo import fresh_bag_dir, run_scenario
+from nmr_sim.studies.process_runner import allocate_domain
+from nmr_sim.studies.paper_cases import FIGURES, Case, cases
+from nmr_sim.studies.paper_figures import draw
 
 HOLDS, FAILS, PARTLY = 'holds', 'does not hold', 'holds only in part'
 Runs = Dict[str, RunSeries]

@@ -39,7 +39,7 @@ from nmr_controllers.law_table import SWEEP_DEFAULT
 from nmr_msgs_util.types import ReferenceSample
 from nmr_sim.batch import BATCH_LAWS, BatchPlant, batch_law, summarise_batch
 from nmr_sim.batch.plant import NUMERIC as PLANT_FIELDS
-from nmr_sim.cli import OneLineErrorParser, add_batch_arguments, progress_bar
+from nmr_sim.studies.cli import OneLineErrorParser, add_batch_arguments, progress_bar
 from nmr_sim.plant import params_from_preset
 from nmr_sim.reference import make_reference
 
