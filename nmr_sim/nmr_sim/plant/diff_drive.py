@@ -204,7 +204,8 @@ class DiffDrivePlant:
         p = self.params
         d_v, d_w = p.deadband_linear, p.deadband_angular
         # [a command delay line (command_delay) would act here, before the deadband, as in BatchPlant]
-        target_v, target_omega = deadband(v_cmd, d_v), deadband(omega_cmd, d_w)
+        target_v = deadband(v_cmd, d_v) if d_v > 0.0 else v_cmd   # deadband(v, 0) is v
+        target_omega = deadband(omega_cmd, d_w) if d_w > 0.0 else omega_cmd
 
         ideal_loop = p.inner_loop == 'first_order' and p.velocity_time_constant == 0.0
         noisy = p.wheel_speed_noise > 0.0

@@ -40,7 +40,10 @@ def deadband(value, width):
 def rate_limit(current, target, max_delta):
     """``current`` moved towards ``target`` by at most ``max_delta`` (>= 0; inf jumps to the
     target): the acceleration limit with ``max_delta = a_max h``."""
-    return current + elementwise(current, target).clip(target - current, max_delta)
+    delta = target - current
+    if isinstance(delta, float):   # one robot: no dispatch on the plant's hottest path
+        return current + max(-max_delta, min(max_delta, delta))
+    return current + np.minimum(np.maximum(delta, -max_delta), max_delta)
 
 
 def wheel_setpoints(v, omega, r, b):
@@ -68,18 +71,24 @@ def exp_integrals(a, h):
     """For dw/dt = alpha - a w (a >= 0) over h: exp(-a h), phi1 = int_0^h exp(-a s) ds and
     phi2 = int_0^h phi1(s) ds (a series below a h = 1e-3, exact at a = 0)."""
     x = a * h
-    series1 = h * (1.0 - x / 2.0 + x * x / 6.0 - x ** 3 / 24.0 + x ** 4 / 120.0)
-    series2 = h * h * (0.5 - x / 6.0 + x * x / 24.0 - x ** 3 / 120.0 + x ** 4 / 720.0)
-    if np.ndim(x) == 0:
-        decay = math.exp(-x)
+    if not isinstance(x, np.ndarray):   # plain floats: only the branch taken is evaluated
         if x < 1e-3:
-            return decay, series1, series2
+            return math.exp(-x), _series1(x, h), _series2(x, h)
         phi1 = -math.expm1(-x) / a
-        return decay, phi1, (h - phi1) / a
+        return math.exp(-x), phi1, (h - phi1) / a
+    series1, series2 = _series1(x, h), _series2(x, h)
     with np.errstate(divide='ignore', invalid='ignore'):
         phi1 = np.where(x < 1e-3, series1, -np.expm1(-x) / a)
         phi2 = np.where(x < 1e-3, series2, (h - phi1) / a)
     return np.exp(-x), phi1, phi2
+
+
+def _series1(x, h):
+    return h * (1.0 - x / 2.0 + x * x / 6.0 - x ** 3 / 24.0 + x ** 4 / 120.0)
+
+
+def _series2(x, h):
+    return h * h * (0.5 - x / 6.0 + x * x / 24.0 - x ** 3 / 120.0 + x ** 4 / 720.0)
 
 
 def linear_ode(w0, alpha, a, h):
