@@ -15,7 +15,7 @@ import signal
 import pytest
 from geometry_msgs.msg import Vector3Stamped
 
-from nmr_sim.scenario import Scenario, closed_loop_nodes
+from nmr_sim.studies.scenario import Scenario, closed_loop_nodes
 from ros_probe import nodes, probe, stamp_s  # noqa: F401 (fixtures)
 
 pytestmark = pytest.mark.integration

@@ -6,9 +6,9 @@
         initial_pose:='[-1.0, 0.5, 0.0]' goal:='[0.5, 0.0, 0.0]' goal_tolerance:=0.01
 
 The arguments, their defaults (the nodes' own) and the node list come from
-nmr_sim.scenario (LAUNCH_ARGUMENTS, scenario_from_launch, closed_loop_nodes), the
+nmr_sim.studies.scenario (LAUNCH_ARGUMENTS, scenario_from_launch, closed_loop_nodes), the
 same functions the demo and the integration tests run through
-nmr_sim.process_runner, so the launch file and the demo start identical
+nmr_sim.studies.process_runner, so the launch file and the demo start identical
 processes with identical names and parameters.
 """
 from launch import LaunchDescription
@@ -18,7 +18,7 @@ from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-from nmr_sim.scenario import LAUNCH_ARGUMENTS, closed_loop_nodes, scenario_from_launch
+from nmr_sim.studies.scenario import LAUNCH_ARGUMENTS, closed_loop_nodes, scenario_from_launch
 
 
 def _nodes(context):

@@ -7,11 +7,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Dict, List, Mapping, Optional
 
-import yaml
+from ruamel.yaml import YAML, YAMLError
 
 from nmr_controllers.interface import law_class
 from nmr_msgs_util.errors import NmrError
-from nmr_sim.process_runner import NodeSpec
+from nmr_sim.studies.process_runner import NodeSpec
 
 # What the recorder keeps of a run: enough for metrics, plots and replay.
 RECORDED_TOPICS = ('cmd_vel', 'odom', 'ground_truth', 'reference', 'reference_accel', 'tracking_error',
@@ -106,8 +106,8 @@ LAUNCH_ARGUMENTS = {
 
 def _pose(name: str, text: str) -> tuple:
     try:
-        pose = yaml.safe_load(text)
-    except yaml.YAMLError:
+        pose = YAML(typ='safe').load(text)
+    except YAMLError:
         pose = None
     if not (isinstance(pose, list) and len(pose) == 3 and all(isinstance(v, (int, float)) for v in pose)):
         raise NmrError(f'launch argument {name}:={text!r} is not [x, y, yaw]')
