@@ -134,4 +134,7 @@ def test_lockstep_loop_survives_a_restarted_simulator(nodes):
     assert wait_for_exit(nodes.processes['diff_drive_sim'], 90.0) == 0, \
         nodes.log('diff_drive_sim') + nodes.log('controller')
     assert 'in 150 lockstep steps' in nodes.log('diff_drive_sim')
-    assert wait_for_log(nodes, 'reference_trajectory', 'samples restart at 0.000 s', timeout=5.0)
+    # the reference restarts at the first new /clock it gets (discovery of the new plant's clock
+    # may take a few of its steps: the controller holds the samples of the old run's first second)
+    assert wait_for_log(nodes, 'reference_trajectory', 'time jumped back by', timeout=5.0)
+    assert 'state stamps went back by' in nodes.log('controller') or 'time jumped back' in nodes.log('controller')
