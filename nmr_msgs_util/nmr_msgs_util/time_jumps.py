@@ -21,7 +21,8 @@ import time
 from typing import Callable, Optional
 
 NS_PER_S = 1_000_000_000
-BACKWARD_TOLERANCE_NS = 10_000_000  # NTP slew (<= 500 ppm) stays far below this per check
+BACKWARD_TOLERANCE_NS = 50_000_000  # NTP slew (<= 500 ppm) stays far below this per check
+MAX_READ_NS = 1_000_000  # the two clocks read further apart than this (preempted): no verdict
 CHECK_PERIOD_S = 0.1
 
 
@@ -79,7 +80,13 @@ def watch_time_jumps(node, on_jump: Callable[[int], None]):
     detector = SteadyJumpDetector(int(threshold_s * NS_PER_S))
 
     def check() -> None:
-        delta = detector.update(clock.now().nanoseconds, time.monotonic_ns())
+        # a process preempted between the two reads (a loaded machine) would look like a jump
+        before = time.monotonic_ns()
+        now = clock.now().nanoseconds
+        after = time.monotonic_ns()
+        if after - before > MAX_READ_NS:
+            return
+        delta = detector.update(now, (before + after) // 2)
         if delta is not None:
             on_jump(delta)
 

@@ -14,6 +14,7 @@ from rosgraph_msgs.msg import Clock
 from std_srvs.srv import Trigger
 
 from nmr_msgs_util import conversions as conv
+from nmr_msgs_util.graph import node_of
 from nmr_msgs_util.node_main import run_node
 from nmr_msgs_util.ros_params import DataclassParameters, ParameterError, declare
 from nmr_msgs_util.time_jumps import describe_jump, watch_time_jumps
@@ -179,6 +180,8 @@ class ReferenceNode(Node):
     def _controller_subscribed(self) -> bool:
         """A subscriber of `reference` that also publishes a Twist/TwistStamped (a controller)."""
         for peer in self.get_subscriptions_info_by_topic(self._pub.topic_name):
+            if node_of(peer) == '?':
+                continue  # not named in the graph yet: it is within about a second
             try:
                 published = self.get_publisher_names_and_types_by_node(peer.node_name, peer.node_namespace)
             except NodeNameNonExistentError:  # the peer left the graph between the two queries
