@@ -1,11 +1,16 @@
 """rosbag2 MCAP bags split into several files, and raw streaming access (no rclpy).
 
 ``SplitBagWriter`` writes what ``ros2 bag record -s mcap --max-bag-size /
---max-bag-duration`` writes: one directory with ``metadata.yaml`` listing
-``<name>_0.mcap``, ``<name>_1.mcap``, ... (relative paths), each file a
-complete MCAP file with its own schemas and channels (``ros2msg`` schemas,
-``cdr`` messages, the publishers' QoS in the channel metadata). It is the
-suite's one bag writer, split or not.
+--max-bag-duration`` writes on Jazzy: one directory with ``metadata.yaml``
+(version 9, ``type_description_hash`` per topic) listing ``<name>_0.mcap``,
+``<name>_1.mcap``, ... (relative paths), each file a complete MCAP file with
+its own schemas and channels, as Jazzy's MCAP storage plugin writes them:
+``ros2msg`` schemas, ``cdr`` messages, channel metadata
+``offered_qos_profiles`` and ``topic_type_hash`` (RIHS01, computed by rosbags),
+a ``rosbag2`` metadata record (``serialized_metadata``: the bag's metadata as
+YAML, ``ROS_DISTRO``) and messages in non-decreasing log time (a write that
+goes back in time is refused). It is the suite's one bag writer, split or not.
+``STORAGE_PRESETS`` are the plugin's ``--storage-preset-profile`` values.
 rosbags' ``Writer`` cannot split, so the files are written with the ``mcap``
 library and the metadata here (same layout rosbags writes, version 9).
 
@@ -17,10 +22,14 @@ at a time, bounded memory) with each topic's type and recorded QoS.
 """
 from __future__ import annotations
 
+import contextlib
+from dataclasses import dataclass
 from io import StringIO
 from pathlib import Path
 from typing import Dict, Iterable, Iterator, List, NamedTuple, Optional, Sequence, Union
 
+import mcap.writer
+import zstandard
 from mcap.writer import CompressionType, Writer as McapFileWriter
 from rosbags.interfaces import Qos
 from rosbags.rosbag2 import Reader
@@ -32,6 +41,49 @@ from nmr_msgs_util.conversions import NS_PER_S
 
 DEFAULT_CHUNK_SIZE = 256 * 1024
 RECORD_OVERHEAD = 31 + 16  # bytes of an MCAP Message record besides its data, plus its index entry
+ROS_DISTRO = 'jazzy'
+
+
+@dataclass(frozen=True)
+class StorageOptions:
+    """How the MCAP files are written (a ``--storage-preset-profile`` of the Jazzy plugin)."""
+
+    compress: bool = False
+    zstd_level: int = 3        # zstandard's default level
+    chunk_size: int = DEFAULT_CHUNK_SIZE
+    chunked: bool = True
+
+
+#: rosbag2_storage_mcap's presets: zstd_fast = zstd 'Fastest' (level 1); zstd_small = 'Slowest'
+#: (level 19) in 4 MiB chunks; fastwrite = no chunks (nothing to recover after a SIGKILL).
+STORAGE_PRESETS = {
+    'none': StorageOptions(),
+    'zstd_fast': StorageOptions(compress=True, zstd_level=1),
+    'zstd_small': StorageOptions(compress=True, zstd_level=19, chunk_size=4 * 1024 * 1024),
+    'fastwrite': StorageOptions(chunked=False),
+}
+
+
+class _LeveledZstd:
+    """``zstandard`` as the mcap writer calls it (``compress(data)``), at a chosen level."""
+
+    def __init__(self, level: int):
+        self._compressor = zstandard.ZstdCompressor(level=level)
+
+    def compress(self, data: bytes) -> bytes:
+        return self._compressor.compress(data)
+
+
+@contextlib.contextmanager
+def _zstd_level(level: int):
+    """The mcap library compresses chunks with ``zstandard.compress`` at its default level and
+    takes no level: while one of our writers may close a chunk, its module sees ``_LeveledZstd``."""
+    module = mcap.writer.zstandard
+    mcap.writer.zstandard = _LeveledZstd(level)
+    try:
+        yield
+    finally:
+        mcap.writer.zstandard = module
 
 
 
@@ -62,11 +114,12 @@ class _Topic(NamedTuple):
 class _File:
     """One open MCAP file of the bag."""
 
-    def __init__(self, path: Path, compress: bool, chunk_size: int):
+    def __init__(self, path: Path, options: StorageOptions):
         self.path = path
         self.stream = path.open('xb')
-        self.writer = McapFileWriter(self.stream, chunk_size=chunk_size,
-                                     compression=CompressionType.ZSTD if compress else CompressionType.NONE)
+        self.options = options
+        self.writer = McapFileWriter(self.stream, chunk_size=options.chunk_size, use_chunking=options.chunked,
+                                     compression=CompressionType.ZSTD if options.compress else CompressionType.NONE)
         self.writer.start(profile='ros2', library='nmr_msgs_util')
         self.schemas: Dict[str, int] = {}
         self.channels: Dict[str, int] = {}
@@ -84,13 +137,18 @@ class _File:
                 sid = self.writer.register_schema(topic.msgtype, topic.encoding, topic.msgdef.encode())
                 self.schemas[topic.msgtype] = sid
             cid = self.writer.register_channel(topic.name, 'cdr', sid,
-                                               {'offered_qos_profiles': topic.qos_yaml})
+                                               {'offered_qos_profiles': topic.qos_yaml,
+                                                'topic_type_hash': topic.digest})
             self.channels[topic.name] = cid
         return cid
 
+    def _compressing(self):
+        return _zstd_level(self.options.zstd_level) if self.options.compress else contextlib.nullcontext()
+
     def write(self, topic: _Topic, timestamp_ns: int, data: bytes) -> None:
-        self.writer.add_message(self.channel(topic), log_time=timestamp_ns, data=bytes(data),
-                                publish_time=timestamp_ns, sequence=self.count)
+        with self._compressing():
+            self.writer.add_message(self.channel(topic), log_time=timestamp_ns, data=bytes(data),
+                                    publish_time=timestamp_ns, sequence=self.count)
         self.count += 1
         self.start_ns = timestamp_ns if self.start_ns is None else min(self.start_ns, timestamp_ns)
         self.end_ns = max(self.end_ns, timestamp_ns)
@@ -103,8 +161,12 @@ class _File:
         """Bytes on disk plus (uncompressed) bytes still in the open chunk."""
         return self._seen_tell + self._pending
 
-    def close(self) -> None:
-        self.writer.finish()
+    def close(self, serialized_metadata: str) -> None:
+        """Finish the file with the ``rosbag2`` metadata record Jazzy's plugin writes."""
+        with self._compressing():
+            self.writer.add_metadata('rosbag2', {'serialized_metadata': serialized_metadata,
+                                                 'ROS_DISTRO': ROS_DISTRO})
+            self.writer.finish()
         self.stream.close()
 
 
@@ -114,11 +176,13 @@ class SplitBagWriter:
     ``max_bytes`` (0: no limit): start a new file before one grows past this
     many bytes; ``max_duration_s`` (0: no limit): start a new file when a
     message's log time is this far past the file's first message. Topics are
-    declared once (``add_topic``) and repeated in every file.
+    declared once (``add_topic``) and repeated in every file. ``storage``
+    (e.g. a ``STORAGE_PRESETS`` entry) overrides ``compress`` and ``chunk_size``.
     """
 
     def __init__(self, path: Path | str, compress: bool = False, max_bytes: int = 0,
-                 max_duration_s: float = 0.0, chunk_size: int = DEFAULT_CHUNK_SIZE):
+                 max_duration_s: float = 0.0, chunk_size: int = DEFAULT_CHUNK_SIZE,
+                 storage: Optional[StorageOptions] = None):
         self.path = Path(path)
         if max_bytes < 0 or max_duration_s < 0:
             raise BagError('split limits must be >= 0')
@@ -128,10 +192,10 @@ class SplitBagWriter:
             self.path.mkdir(parents=True)
         except OSError as exc:
             raise BagError(f'cannot create {self.path}: {exc.strerror}') from None
-        self._compress = compress
+        self._storage = storage or StorageOptions(compress=compress, chunk_size=int(chunk_size))
         self._max_bytes = int(max_bytes)
         self._max_duration_ns = int(max_duration_s * NS_PER_S)
-        self._chunk_size = int(chunk_size)
+        self._last_ns: Optional[int] = None
         self._topics: Dict[str, _Topic] = {}
         self._closed_files: List[dict] = []
         self.counts: Dict[str, int] = {}
@@ -141,7 +205,7 @@ class SplitBagWriter:
 
     def _open_next(self) -> None:
         path = self.path / f'{self.path.name}_{len(self.files)}.mcap'
-        self._file = _File(path, self._compress, self._chunk_size)
+        self._file = _File(path, self._storage)
         self.files.append(path)
         for topic in self._topics.values():
             self._file.channel(topic)
@@ -172,29 +236,46 @@ class SplitBagWriter:
             return True
         return bool(self._max_duration_ns and timestamp_ns - f.start_ns >= self._max_duration_ns)
 
+    @property
+    def last_ns(self) -> Optional[int]:
+        """Log time of the newest message written (None before the first)."""
+        return self._last_ns
+
     def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
+        """Append a message; log times must not decrease (``mcap doctor --strict-message-order``)."""
         if self._file is None:
             raise BagError(f'{self.path}: bag is closed')
-        if self._must_split(int(timestamp_ns), len(data)):
+        timestamp_ns = int(timestamp_ns)
+        if self._last_ns is not None and timestamp_ns < self._last_ns:
+            raise BagError(f'{self.path}: {topic} at log time {timestamp_ns} ns is before the previous '
+                           f'message ({self._last_ns} ns): a bag is written in log-time order')
+        self._last_ns = timestamp_ns
+        if self._must_split(timestamp_ns, len(data)):
             self._finish_file()
             self._open_next()
-        self._file.write(self._topics[topic], int(timestamp_ns), data)
+        self._file.write(self._topics[topic], timestamp_ns, data)
         self.counts[topic] += 1
 
     def _finish_file(self) -> None:
         f, self._file = self._file, None
-        f.close()
         self._closed_files.append({
             'path': f.path.name,
             'starting_time': {'nanoseconds_since_epoch': f.start_ns or 0},
             'duration': {'nanoseconds': max(0, f.end_ns - (f.start_ns or 0))},
             'message_count': f.count,
         })
+        f.close(self._metadata_yaml())  # the bag as far as it is written, as Jazzy's writer does
 
     def close(self) -> None:
         if self._file is None:
             return
         self._finish_file()
+        tmp = self.path / 'metadata.yaml.tmp'
+        tmp.write_text(self._metadata_yaml(), 'utf8')
+        tmp.replace(self.path / 'metadata.yaml')
+
+    def _metadata_yaml(self) -> str:
+        """metadata.yaml (version 9) of the files closed so far."""
         starts = [f['starting_time']['nanoseconds_since_epoch'] for f in self._closed_files if f['message_count']]
         ends = [f['starting_time']['nanoseconds_since_epoch'] + f['duration']['nanoseconds']
                 for f in self._closed_files if f['message_count']]
@@ -217,13 +298,11 @@ class SplitBagWriter:
             'compression_mode': '',
             'files': self._closed_files,
             'custom_data': None,
-            'ros_distro': 'jazzy',
+            'ros_distro': ROS_DISTRO,
         }}
         text = StringIO()
         safe_yaml.dump(metadata, text)
-        tmp = self.path / 'metadata.yaml.tmp'
-        tmp.write_text(text.getvalue(), 'utf8')
-        tmp.replace(self.path / 'metadata.yaml')
+        return text.getvalue()
 
 
 class RawMessage(NamedTuple):
