@@ -305,6 +305,40 @@ class SplitBagWriter:
         return text.getvalue()
 
 
+class MessageCache:
+    """``ros2 bag record --max-cache-size``: hold messages in memory, write them in batches.
+
+    Messages go to ``writer.write`` once ``max_bytes`` of data are held (and on
+    ``flush``); 0 writes each message at once. What the cache holds is lost if
+    the process is killed.
+    """
+
+    def __init__(self, writer: 'SplitBagWriter', max_bytes: int = 0):
+        if max_bytes < 0:
+            raise BagError('max cache size must be >= 0')
+        self.writer, self.max_bytes = writer, int(max_bytes)
+        self._held: List[tuple] = []
+        self._bytes = 0
+
+    def write(self, topic: str, timestamp_ns: int, data: bytes) -> None:
+        if not self.max_bytes:
+            self.writer.write(topic, timestamp_ns, data)
+            return
+        self._held.append((topic, timestamp_ns, bytes(data)))
+        self._bytes += len(data)
+        if self._bytes >= self.max_bytes:
+            self.flush()
+
+    @property
+    def held(self) -> int:
+        return len(self._held)
+
+    def flush(self) -> None:
+        held, self._held, self._bytes = self._held, [], 0
+        for item in held:
+            self.writer.write(*item)
+
+
 class RawMessage(NamedTuple):
     topic: str
     msgtype: str

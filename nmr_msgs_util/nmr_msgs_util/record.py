@@ -6,6 +6,10 @@ when all of them are), and stores the publishers' QoS in the metadata.
 SIGINT or SIGTERM closes the bag completely. Message log times are the
 recorder's clock: sim time under ``use_sim_time``.
 
+Options carry ``ros2 bag record``'s names (README, "Bags and tools"). Log times
+never decrease: a message received after the clock went back (a sim-time
+jump) is logged at the previous message's time, with a warning.
+
 Files are ``<bag>_0.mcap``, ``<bag>_1.mcap``, ... as ``ros2 bag record``
 names them: ``--max-bag-size`` and ``--max-bag-duration`` split the bag into
 several files of one rosbag2 bag (one ``metadata.yaml``). Chunks are small
@@ -19,14 +23,15 @@ import importlib
 import re
 import signal
 import sys
-from typing import List, Optional
+from typing import List, Optional, Sequence
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
-from nmr_msgs_util.mcap_bag import DEFAULT_CHUNK_SIZE, SplitBagWriter
+from nmr_msgs_util.mcap_bag import DEFAULT_CHUNK_SIZE, STORAGE_PRESETS, MessageCache, SplitBagWriter
 from nmr_msgs_util.node_main import run_node
 
 HIDDEN = ('/rosout', '/parameter_events')
@@ -52,19 +57,29 @@ class Recorder(Node):
 
     def __init__(self, output: str, topics: List[str], regex: Optional[str], record_all: bool,
                  compress: bool = False, max_bytes: int = 0, max_duration_s: float = 0.0,
-                 chunk_size: int = DEFAULT_CHUNK_SIZE):
-        super().__init__('recorder')
+                 chunk_size: int = DEFAULT_CHUNK_SIZE, exclude_topics: Sequence[str] = (),
+                 exclude_regex: Optional[str] = None, node_name: str = 'recorder', use_sim_time: bool = False,
+                 storage_preset: Optional[str] = None, max_cache_size: int = 0):
+        overrides = [Parameter('use_sim_time', value=True)] if use_sim_time else []
+        super().__init__(node_name, parameter_overrides=overrides)
         self._topics = {self.resolve_topic_name(t) for t in topics}
         self._regex = re.compile(regex) if regex else None
+        self._excluded = {self.resolve_topic_name(t) for t in exclude_topics}
+        self._exclude_regex = re.compile(exclude_regex) if exclude_regex else None
         self._all = record_all
         self._writer = SplitBagWriter(output, compress=compress, max_bytes=max_bytes,
-                                      max_duration_s=max_duration_s, chunk_size=chunk_size)
+                                      max_duration_s=max_duration_s, chunk_size=chunk_size,
+                                      storage=STORAGE_PRESETS[storage_preset] if storage_preset else None)
+        self._cache = MessageCache(self._writer, max_cache_size)
+        self._last_ns = 0
         self._recorded = {}
         self._discover()
         # wall clock: under use_sim_time, time stands still until the plant sees us
         self.create_timer(0.1, self._discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _wanted(self, topic: str) -> bool:
+        if topic in self._excluded or (self._exclude_regex and self._exclude_regex.search(topic)):
+            return False
         if topic in self._topics:
             return True
         if topic in HIDDEN:
@@ -91,12 +106,19 @@ class Recorder(Node):
             self.get_logger().info(f'recording {topic} [{msgtype}]')
 
     def _write(self, topic: str, data: bytes) -> None:
-        self._writer.write(topic, self.get_clock().now().nanoseconds, data)
+        now = self.get_clock().now().nanoseconds
+        if now < self._last_ns:
+            self.get_logger().warning(f'clock went back by {(self._last_ns - now) * 1e-9:.3f} s: {topic} logged at '
+                                      'the previous message\'s time (a bag is in log-time order)',
+                                      throttle_duration_sec=5.0)
+        self._last_ns = max(self._last_ns, now)
+        self._cache.write(topic, self._last_ns, data)
 
     def close(self) -> None:
         # a second SIGINT/SIGTERM must not interrupt writing the summary and metadata
         blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
         try:
+            self._cache.flush()
             self._writer.close()
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
@@ -114,7 +136,20 @@ def main(args: Optional[List[str]] = None) -> int:
     parser.add_argument('-o', '--output', required=True, help='new bag directory to create')
     parser.add_argument('-a', '--all', action='store_true', help='record every topic (except /rosout, /parameter_events)')
     parser.add_argument('-e', '--regex', help='record topics matching this regular expression')
-    parser.add_argument('--compress', action='store_true', help='zstd-compress the MCAP chunks')
+    parser.add_argument('--exclude-topics', '--exclude', nargs='+', default=[], metavar='TOPIC',
+                        help='never record these topics (rosbag2: --exclude-topics)')
+    parser.add_argument('-x', '--exclude-regex', metavar='RE',
+                        help='never record topics matching this regular expression (rosbag2: --exclude-regex)')
+    parser.add_argument('--use-sim-time', action='store_true',
+                        help='log times from /clock (rosbag2: --use-sim-time; same as -p use_sim_time:=true)')
+    parser.add_argument('--node-name', default='recorder', help='name of the recorder node (rosbag2: --node-name)')
+    parser.add_argument('--storage-preset-profile', choices=sorted(STORAGE_PRESETS),
+                        help="MCAP writer preset as rosbag2_storage_mcap's: zstd_fast (zstd level 1), zstd_small "
+                             '(zstd level 19, 4 MiB chunks), fastwrite (no chunks), none')
+    parser.add_argument('--max-cache-size', type=int, default=0, metavar='BYTES',
+                        help='hold up to this many bytes of messages in memory before writing '
+                             '(0: write each message at once; lost if the recorder is killed)')
+    parser.add_argument('--compress', action='store_true', help='zstd-compress the MCAP chunks (zstd level 3)')
     parser.add_argument('--max-bag-size', type=int, default=0, metavar='BYTES',
                         help='start a new file of the bag before one exceeds this size (0: no limit)')
     parser.add_argument('--max-bag-duration', type=float, default=0.0, metavar='S',
@@ -124,12 +159,21 @@ def main(args: Optional[List[str]] = None) -> int:
     opts = parser.parse_args(argv[1:cut])
     if not (opts.topics or opts.all or opts.regex):
         parser.error('give topics, --all or --regex')
-    if opts.max_bag_size < 0 or opts.max_bag_duration < 0 or opts.chunk_size < 1:
-        parser.error('--max-bag-size and --max-bag-duration must be >= 0, --chunk-size > 0')
+    if opts.max_bag_size < 0 or opts.max_bag_duration < 0 or opts.chunk_size < 1 or opts.max_cache_size < 0:
+        parser.error('--max-bag-size, --max-bag-duration and --max-cache-size must be >= 0, --chunk-size > 0')
+    if opts.compress and opts.storage_preset_profile:
+        parser.error('give --compress or --storage-preset-profile, not both')
+    for flag, pattern in (('--regex', opts.regex), ('--exclude-regex', opts.exclude_regex)):
+        try:
+            re.compile(pattern or '')
+        except re.error as exc:
+            parser.error(f'{flag} {pattern!r}: {exc}')
     return run_node(Recorder, [argv[0]] + argv[cut:], output=opts.output, topics=opts.topics,
                     regex=opts.regex, record_all=opts.all, compress=opts.compress,
                     max_bytes=opts.max_bag_size, max_duration_s=opts.max_bag_duration,
-                    chunk_size=opts.chunk_size)
+                    chunk_size=opts.chunk_size, exclude_topics=opts.exclude_topics,
+                    exclude_regex=opts.exclude_regex, node_name=opts.node_name, use_sim_time=opts.use_sim_time,
+                    storage_preset=opts.storage_preset_profile, max_cache_size=opts.max_cache_size)
 
 
 if __name__ == '__main__':

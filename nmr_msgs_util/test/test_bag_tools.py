@@ -55,15 +55,15 @@ def _raw(topic: str, ns: int, data: bytes = b'') -> RawMessage:
 
 
 # -- play scheduling ----------------------------------------------------------
-def test_messages_are_due_at_their_log_time_over_the_rate_from_the_start_offset():
-    msgs = [_raw('/a', 1 * NS), _raw('/b', 1_500_000_000), _raw('/a', 3 * NS)]
-    events = list(playback_events(msgs, start_ns=1_500_000_000, rate=2.0))
-    assert [(due, m.timestamp_ns) for due, m in events] == [(0.0, 1_500_000_000), (0.75, 3 * NS)]
+def test_messages_are_due_at_their_log_time_from_the_start_offset_to_the_end():
+    msgs = [_raw('/a', 1 * NS), _raw('/b', 1_500_000_000), _raw('/a', 3 * NS), _raw('/a', 4 * NS)]
+    events = list(playback_events(msgs, start_ns=1_500_000_000, end_ns=3 * NS))
+    assert [(due, m.timestamp_ns) for due, m in events] == [(1_500_000_000, 1_500_000_000), (3 * NS, 3 * NS)]
 
 
 def test_clock_ticks_form_a_grid_and_precede_the_messages_of_their_time():
     msgs = [_raw('/a', 0), _raw('/a', 20_000_000), _raw('/a', 25_000_000)]
-    events = list(playback_events(msgs, start_ns=0, rate=1.0, clock_hz=100.0, end_ns=40_000_000))
+    events = list(playback_events(msgs, start_ns=0, clock_hz=100.0, end_ns=40_000_000))
     kinds = [(type(item).__name__, item.time_ns if isinstance(item, ClockTick) else item.timestamp_ns)
              for _, item in events]
     assert kinds == [('ClockTick', 0), ('RawMessage', 0), ('ClockTick', 10_000_000), ('ClockTick', 20_000_000),
@@ -81,12 +81,12 @@ def test_header_timing_and_publish_ahead_restore_the_computation_order():
     msgs.sort(key=lambda m: m.timestamp_ns)
     assert header_stamp_ns(msgs[1].data) == 0
     schedule = make_schedule('header', parse_ahead(['reference:0.001']), ['/odom', '/reference'])
-    events = list(playback_events(msgs, 0, 1.0, schedule=schedule, window_ns=10_000_000))
+    events = list(playback_events(msgs, 0, schedule=schedule, window_ns=10_000_000))
     order = [(m.topic, header_stamp_ns(m.data)) for _, m in events]
     assert order == [('/reference', 0), ('/odom', 0), ('/reference', 10_000_000), ('/odom', 10_000_000)]
-    assert [due for due, _ in events] == [0.0, 0.0, 0.009, 0.01]  # the first, 1 ms early, at once
+    assert [due for due, _ in events] == [0, 0, 9_000_000, 10_000_000]  # the first, 1 ms early, at once
     # log timing keeps the recorded order
-    plain = [m.topic for _, m in playback_events(msgs, 0, 1.0)]
+    plain = [m.topic for _, m in playback_events(msgs, 0)]
     assert plain == ['/odom', '/reference', '/odom', '/reference']
 
 
@@ -99,8 +99,6 @@ def test_play_argument_parsers_reject_malformed_input():
     for bad in (['reference'], ['reference:-1'], ['reference:x']):
         with pytest.raises(NmrError):
             parse_ahead(bad)
-    with pytest.raises(ValueError):
-        list(playback_events([], 0, rate=0.0))
 
 
 # -- report -------------------------------------------------------------------
