@@ -3,6 +3,7 @@ offset, and the hold after a bounded reference ends."""
 from __future__ import annotations
 
 
+import numpy as np
 import pytest
 from geometry_msgs.msg import AccelStamped
 from nav_msgs.msg import Odometry, Path
@@ -67,3 +68,41 @@ def test_bounded_reference_holds_its_final_pose(nodes, probe):
     assert all(m.twist.twist.linear.x == 0.0 and m.twist.twist.angular.z == 0.0 for m in tail)
     assert all(m.pose.pose.position.x == pytest.approx(2.0, abs=1e-9) for m in tail)
     assert all(m.pose.pose.position.y == 0.0 for m in tail)
+
+
+def test_path_topic_holds_then_follows_each_path_from_the_current_state(nodes, probe):
+    from geometry_msgs.msg import PoseStamped
+    params = {'trajectory': 'path_topic', 'rate': 50.0, 'path_topic.speed': 1.0, 'path_topic.accel': 2.0,
+              'path_topic.lateral_accel': 1.0}
+    nodes.start(NodeSpec('nmr_sim', 'reference_trajectory', 'reference_trajectory', params))
+    samples = probe.subscribe(Odometry, 'reference', qos=1000)
+    pub = probe.publisher(Path, 'path')
+    probe.wait_until_matched(samples)
+    probe.wait_for_subscribers(pub)
+    probe.wait_for_messages(samples, 20)
+    assert 'no path yet: holding' in nodes.log('reference_trajectory')
+    assert all(m.twist.twist.linear.x == 0.0 and m.pose.pose.position.x == 0.0 for m in samples.messages)
+
+    def path(points):
+        msg = Path()
+        msg.header.frame_id = 'odom'
+        for x, y in points:
+            pose = PoseStamped()
+            pose.pose = conv.make_pose(x, y, 0.0)
+            msg.poses.append(pose)
+        return msg
+
+    pub.publish(path([(1.0, 0.0), (2.0, 1.0), (3.0, 1.0)]))
+    assert probe.collect(samples, lambda msgs: msgs[-1].pose.pose.position.x > 1.0, 30.0)
+    now = samples.messages[-1].pose.pose.position
+    goal = (now.x + 1.0, now.y + 2.5)
+    pub.publish(path([(now.x + 1.0, now.y + 1.2), goal]))
+    assert probe.collect(samples, lambda msgs: msgs[-1].pose.pose.position.y > goal[1] - 1e-6
+                         and msgs[-1].twist.twist.linear.x == 0.0, 30.0), samples.messages[-1].pose.pose.position
+    msgs = samples.messages
+    xy = np.array([(m.pose.pose.position.x, m.pose.pose.position.y) for m in msgs])
+    v = np.array([m.twist.twist.linear.x for m in msgs])
+    assert np.hypot(*np.diff(xy, axis=0).T).max() < 1.0 * 0.02 * 1.01  # speed 1 m/s on the 20 ms grid
+    assert np.abs(np.diff(v)).max() < 2.0 * 0.02 * 1.01  # accel 2 m/s^2: v continuous at the switch
+    assert tuple(xy[-1]) == pytest.approx(goal, abs=1e-9)
+    assert nodes.log('reference_trajectory').count('new path') == 2

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import AccelStamped, Pose, PoseWithCovarianceStamped, Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
@@ -144,3 +146,8 @@ def make_tracking_error(error: TrackingError, stamp_ns: int, frame_id: str) -> V
     msg.vector.y = float(error.lateral)
     msg.vector.z = float(error.heading)
     return msg
+
+
+def path_to_points(msg) -> np.ndarray:
+    """(n, 2) array of the x, y positions of a nav_msgs/Path's poses (m)."""
+    return np.array([(p.pose.position.x, p.pose.position.y) for p in msg.poses], dtype=float).reshape(-1, 2)

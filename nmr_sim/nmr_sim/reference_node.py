@@ -14,6 +14,7 @@ from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.node_main import run_node
 from nmr_msgs_util.ros_params import DataclassParameters, ParameterError, declare
 from nmr_sim.reference import REFERENCES, Limits, Scheduled, make_reference
+from nmr_sim.reference.path_topic import PathTopic
 
 NS = 1e-9
 
@@ -35,7 +36,9 @@ class ReferenceNode(Node):
     controller), so a slow discovery does not eat the start of the trajectory.
 
     Parameters (read-only unless noted):
-      trajectory: one of line, circle, sine, mart, file, setpoint
+      trajectory: one of line, circle, sine, mart, file, path_topic, setpoint
+          (path_topic subscribes `path`, nav_msgs/Path in odom_frame: each path
+          replaces the current one from the current reference state)
       <trajectory>.<name>: that trajectory's own parameters (see README)
       limits.max_speed [m/s], limits.max_accel [m/s^2], limits.max_yaw_rate [rad/s],
       limits.max_curvature [1/m]: feasibility limits checked at start-up
@@ -79,7 +82,12 @@ class ReferenceNode(Node):
         self._accel_pub = self.create_publisher(AccelStamped, 'reference_accel', depth)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._path_pub = self.create_publisher(Path, 'reference_path', latched)
+        self._path_step = path_step
         self._publish_path(path_step)
+        if isinstance(self.reference.reference, PathTopic):
+            self.create_subscription(Path, 'path', self._on_path, 10)
+            self.get_logger().warning(f'no path yet: holding at the start pose until a nav_msgs/Path '
+                                      f'arrives on {self.resolve_topic_name("path")}')
         if self._sim_time:
             self.create_subscription(Clock, '/clock', self._on_clock, 10)
         else:
@@ -97,6 +105,21 @@ class ReferenceNode(Node):
             pose.pose = conv.make_pose(x, y, yaw)
             path.poses.append(pose)
         self._path_pub.publish(path)
+
+    def _on_path(self, msg: Path) -> None:
+        """trajectory:=path_topic: follow ``msg`` from the first sample not yet published."""
+        if msg.header.frame_id not in ('', self._frame):
+            self.get_logger().error(f'path in frame {msg.header.frame_id!r} refused: expected {self._frame!r}')
+            return
+        t0 = self._next_k * self._period_ns * NS - self.reference.start_time
+        try:
+            length, duration = self.reference.reference.replace(conv.path_to_points(msg), t0)
+        except ValueError as exc:
+            self.get_logger().error(f'path of {len(msg.poses)} poses refused, the current one goes on: {exc}')
+            return
+        self.get_logger().info(f'new path: {len(msg.poses)} poses, {length:.3f} m in {duration:.2f} s '
+                               f'from t = {t0:.3f} s')
+        self._publish_path(self._path_step)
 
     def _publish_until(self, now_ns: int) -> None:
         """Publish every grid sample with stamp <= now + publish_ahead not sent yet."""

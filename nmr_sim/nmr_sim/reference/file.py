@@ -63,16 +63,22 @@ class WaypointError(ValueError):
 
 
 @dataclass(frozen=True)
-class FileParams:
-    path: str = dataclasses.field(default='', metadata={
-        'unit': '', 'description': 'waypoint file (.csv with x,y columns or .yaml list of [x, y])'})
-    format: str = choice('auto', ('auto', 'csv', 'yaml'), 'file format (auto: by extension)')
+class ProfileParams:
+    """The speed profile's limits (the waypoint file's and a path topic's)."""
+
     speed: float = gain(0.5, 0.01, 10.0, 'm/s', 'maximum (cruise) speed')
     accel: float = gain(0.5, 0.01, 10.0, 'm/s^2', 'maximum tangential acceleration')
     lateral_accel: float = gain(0.5, 0.01, 10.0, 'm/s^2', 'maximum lateral acceleration v^2 |k|')
 
     def __post_init__(self):
         validate(self)
+
+
+@dataclass(frozen=True)
+class FileParams(ProfileParams):
+    path: str = dataclasses.field(default='', metadata={
+        'unit': '', 'description': 'waypoint file (.csv with x,y columns or .yaml list of [x, y])'})
+    format: str = choice('auto', ('auto', 'csv', 'yaml'), 'file format (auto: by extension)')
 
 
 # ------------------------------------------------------------------- loading
@@ -236,16 +242,20 @@ def _bspline(x):
 class SmoothTimeLaw:
     """s(t), v(t), v_dot(t) from control points c_j of a cubic B-spline in time.
 
-    v(t) = sum_j c_j N(t/tau - 1 - j); zero for t <= 0 and t >= (M + 2) tau.
+    v(t) = sum_j c_j N(t/tau - 1 - j); zero for t >= (M + 2) tau, and
+    ``v_start`` for t <= 0 (the control points before the first are ``v_start``;
+    with c_0 = v_start, v(0) = v_start and v_dot(0) = 0). s(0) = 0.
     """
 
     PAD = 4
 
-    def __init__(self, control: np.ndarray, tau: float):
+    def __init__(self, control: np.ndarray, tau: float, v_start: float = 0.0):
         self.tau = tau
-        self.c = np.concatenate([np.zeros(self.PAD), control, np.zeros(self.PAD)])
+        self.c = np.concatenate([np.full(self.PAD, float(v_start)), control, np.zeros(self.PAD)])
         self.cum = np.concatenate([[0.0], np.cumsum(self.c)])  # cum[i] = sum c[:i]
         self.duration = (len(control) + 1) * tau
+        self._s0 = 0.0
+        self._s0 = float(self(np.zeros(1))[0][0])
 
     def __call__(self, t):
         x = np.clip(t, 0.0, self.duration) / self.tau - 1.0
@@ -258,14 +268,18 @@ class SmoothTimeLaw:
             cj = self.c[j + self.PAD]
             N, dN, I = _bspline(x - j)
             s, v, vd = s + self.tau * cj * I, v + cj * N, vd + cj * dN / self.tau
-        return s, v, vd
+        return s - self._s0, v, vd
 
 
 # ----------------------------------------------------------------- reference
 class FileReference(Reference):
-    def __init__(self, params: FileParams, limits: Limits | None = None,
-                 points: np.ndarray | None = None):
+    """The waypoints of ``params.path`` (or ``points``) as a reference from rest, or from
+    speed ``v_start`` (m/s, a path that replaces another while it moves), to rest."""
+
+    def __init__(self, params: FileParams | ProfileParams, limits: Limits | None = None,
+                 points: np.ndarray | None = None, v_start: float = 0.0):
         self.params = p = params
+        self.v_start = float(v_start)
         limits = limits or Limits()
         name = f'file {p.path}' if points is None else 'waypoints'
         if points is None:
@@ -345,7 +359,7 @@ class FileReference(Reference):
         vlim = margin * np.minimum(vmax, np.minimum(np.sqrt(p.lateral_accel / ak), limits.max_yaw_rate / ak))
         acc = margin * min(p.accel, limits.max_accel)
         w = vlim**2
-        w[0] = w[-1] = 0.0
+        w[0], w[-1] = self.v_start**2, 0.0  # the speed it had on the path it replaces
         ds2a = 2.0 * acc * np.diff(s)
         for i in range(n - 1):
             w[i + 1] = min(w[i + 1], w[i] + ds2a[i])
@@ -356,8 +370,17 @@ class FileReference(Reference):
         tau = KNOT_SPACING
         m = int(math.ceil(t[-1] / tau))
         control = np.interp(np.arange(m + 1) * tau, t, v, right=0.0)
-        control *= self.length / (tau * control.sum())
-        self.time_law = SmoothTimeLaw(control, tau)
+        if not self.v_start:
+            control *= self.length / (tau * control.sum())
+            self.time_law = SmoothTimeLaw(control, tau)
+        else:  # the distance is linear in control[2:] (c_0 = v(0) stays): scale those to the length
+            control[0] = v[0]
+            fixed = SmoothTimeLaw(np.concatenate([control[:2], 0.0 * control[2:]]), tau, v[0])
+            s_fixed = fixed(np.array([fixed.duration]))[0][0]
+            s_all = SmoothTimeLaw(control, tau, v[0])
+            s_one = s_all(np.array([s_all.duration]))[0][0]
+            control[2:] *= (self.length - s_fixed) / (s_one - s_fixed)
+            self.time_law = SmoothTimeLaw(control, tau, v[0])
         self.duration = self.time_law.duration
         self.window = self.duration
 

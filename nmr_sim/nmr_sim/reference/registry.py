@@ -15,6 +15,7 @@ from .circle import Circle, CircleParams
 from .file import FileParams, FileReference
 from .line import Line, LineParams
 from .mart import Mart, MartParams
+from .path_topic import PathTopic, PathTopicParams
 from .setpoint import Setpoint, SetpointParams
 from .sine import Sine, SineParams
 
@@ -26,6 +27,7 @@ REFERENCES: dict[str, tuple[type, Factory]] = {
     'sine': (SineParams, Sine),
     'mart': (MartParams, Mart),
     'file': (FileParams, FileReference),
+    'path_topic': (PathTopicParams, PathTopic),
     'setpoint': (SetpointParams, Setpoint),
 }
 
