@@ -22,6 +22,7 @@ setup(
             'report = nmr_msgs_util.report:main',
             'play = nmr_msgs_util.play:main',
             'recover = nmr_msgs_util.recover:main',
+            'live = nmr_msgs_util.live:main',
         ],
     },
 )
