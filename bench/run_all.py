@@ -10,6 +10,7 @@ Sections (each figure with a ratio against a baseline measured in the same run):
   lockstep DDS       plant + reference + geometric tracker + recorder as processes; steps/s from
                      the recorder's wall-clock log times, first to last step (start-up excluded)
                      (baseline: the same closed loop on the cores, no DDS)
+  play pacing        arrival-gap spread of a 100 Hz topic live and played back from its bag
   real time          period jitter of ground_truth at 100 Hz, at the recorder (subscriber) and from
                      the header stamps (publisher); highest rate sustained without missed steps
   fleet              N namespaced lockstep robots, each on its own clock  (baseline: N = 1)
@@ -42,7 +43,7 @@ from nmr_sim.core_loop import run_closed_loop
 from nmr_sim.fleet import cross_talk_problems, run_fleet
 from nmr_sim.plant import PRESETS, DiffDrivePlant, params_from_preset
 from nmr_sim.reference import make_reference
-from nmr_sim.process_runner import allocate_domain
+from nmr_sim.process_runner import NodeSpec, ProcessGroup, allocate_domain
 from nmr_sim.scenario import Scenario
 
 
@@ -199,6 +200,35 @@ def bench_lockstep(t: Table, work: Path, quick: bool):
     return r['steps_per_s']
 
 
+def _arrival_gaps_ms(bag: Path, topic: str) -> np.ndarray:
+    """Gaps between the recorder's log times of ``topic`` (ms): when each message arrived."""
+    return np.diff(np.array([m.timestamp_ns for m in read_messages(bag, [topic])], float)) * 1e-6
+
+
+def bench_play_pacing(t: Table, work: Path, quick: bool):
+    """A 100 Hz real-time run, then its bag played into a recorder: arrival gaps live vs played."""
+    _real_time_run(100.0, 8.0 if quick else 15.0, work / 'pace_live')
+    live_bag = next((work / 'pace_live').rglob('metadata.yaml')).parent
+    topic = '/robot1/ground_truth'
+    played_bag = work / 'pace_played'
+    with allocate_domain() as domain, ProcessGroup(domain, work / 'pace_logs') as group:
+        group.start(NodeSpec('nmr_msgs_util', 'record', 'recorder', arguments=('-o', str(played_bag), topic)))
+        player = group.start(NodeSpec('nmr_msgs_util', 'play', 'player', arguments=(
+            str(live_bag), '--topics', topic, '--wait-for-subscribers', '1', '--wait-timeout', '60')))
+        if player.wait(120) != 0:
+            raise NmrError('play failed: ' + group.log('player')[-300:])
+        group.stop('recorder')
+    live, played = _arrival_gaps_ms(live_bag, topic), _arrival_gaps_ms(played_bag, topic)
+    detail = {name: {'n': len(g), 'std_ms': float(g.std()), 'p1_ms': float(np.percentile(g, 1)),
+                     'p99_ms': float(np.percentile(g, 99)), 'under_1ms': int(np.sum(g < 1.0))}
+              for name, g in (('live', live), ('played', played))}
+    t.add('play pacing', '100 Hz arrival gap std, live', detail['live']['std_ms'], 'ms', None, '', detail=detail)
+    t.add('play pacing', '100 Hz arrival gap std, played', detail['played']['std_ms'], 'ms',
+          detail['played']['std_ms'] / detail['live']['std_ms'], 'played / live')
+    t.add('play pacing', 'gaps under 1 ms (bursts), live / played',
+          f'{detail["live"]["under_1ms"]}/{detail["played"]["under_1ms"]}', f'of {len(live)}/{len(played)}')
+
+
 def _real_time_run(rate: float, duration: float, work: Path):
     base = Scenario(controller='geometric_tracker', trajectory='circle', preset='paper_deadband',
                     lockstep=False, rate=rate, duration=duration)
@@ -310,7 +340,8 @@ def main(argv=None) -> int:
         extra['monte_carlo'] = bench_monte_carlo(t, opts.quick)
         if not opts.no_dds:
             for section, run in (('lockstep DDS', lambda: bench_lockstep(t, work, opts.quick)),
-                                 ('real time', lambda: bench_real_time(t, work, opts.quick))):
+                                 ('real time', lambda: bench_real_time(t, work, opts.quick)),
+                                 ('play pacing', lambda: bench_play_pacing(t, work, opts.quick))):
                 _guarded(t, section, run)
             extra['fleet'] = []
             for n in sizes:
