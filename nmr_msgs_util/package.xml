@@ -14,10 +14,12 @@
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- rosbags and mcap come from PyPI (requirements.txt): rosdistro has no key for them -->
+  <!-- rosbags, mcap and foxglove-sdk (the live view) come from PyPI (requirements.txt): rosdistro has no key for them -->
 
   <test_depend>python3-pytest</test_depend>
 
