@@ -116,3 +116,25 @@ def test_a_message_before_the_previous_one_is_refused(tmp_path):
     with pytest.raises(BagError, match='log-time order'):
         writer.write('/cmd_vel', 1_999, _twist(0))
     writer.close()
+
+
+def test_max_cache_size_holds_messages_until_full_then_writes_them_in_order(tmp_path):
+    from nmr_msgs_util.mcap_bag import MessageCache, iter_raw
+    writer = SplitBagWriter(tmp_path / 'bag')
+    writer.add_topic('/cmd_vel', TYPES['/cmd_vel'])
+    data = _twist(0)
+    cache = MessageCache(writer, max_bytes=3 * len(data))
+    for i in range(2):
+        cache.write('/cmd_vel', i, data)
+    assert cache.held == 2 and writer.last_ns is None  # nothing written yet
+    cache.write('/cmd_vel', 2, data)  # full: all three go to the bag
+    assert cache.held == 0 and writer.last_ns == 2
+    cache.write('/cmd_vel', 3, data)
+    cache.flush()
+    writer.close()
+    assert [m.timestamp_ns for m in iter_raw(tmp_path / 'bag')] == [0, 1, 2, 3]
+    direct = MessageCache(SplitBagWriter(tmp_path / 'direct'), 0)
+    direct.writer.add_topic('/cmd_vel', TYPES['/cmd_vel'])
+    direct.write('/cmd_vel', 5, data)
+    assert direct.held == 0 and direct.writer.last_ns == 5
+    direct.writer.close()

@@ -238,7 +238,7 @@ def test_bad_input_gives_one_line_error_and_no_traceback(tmp_path, domain_id):
 
 
 def test_every_tool_has_help():
-    procs = {tool: _start(tool, '--help') for tool in ('record', 'play', 'report', 'recover')}
+    procs = {tool: _start(tool, '--help') for tool in ('record', 'play', 'report', 'recover', 'live')}
     for tool, proc in procs.items():
         result = _finish(proc)
         assert result.returncode == 0 and 'usage:' in result.stdout, (tool, result.stderr)
