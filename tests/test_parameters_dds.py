@@ -33,7 +33,7 @@ BAD_START = {
                                                             'range [0.0, 1000.0] 1/s']),
     'controller_max_linear_negative': (CONTROLLER, {'max_linear': -1.0}, ["'max_linear'", 'Min: 0.0, Max: 100.0']),
     'reference_trajectory_nonsense': (REFERENCE, {'trajectory': 'nonsense'},
-                                      ["'trajectory'", "['circle', 'file', 'line', 'mart', 'setpoint', 'sine']"]),
+                                      ["'trajectory'", "['circle', 'file', 'line', 'mart', 'path_topic', 'setpoint', 'sine']"]),
     'reference_circle_speed_range': (REFERENCE, {'circle.speed': 100.0}, ["'circle.speed'", 'Max: 10.0']),
     # within the declared range but infeasible for limits.max_speed = 2 m/s
     'reference_circle_speed_infeasible': (REFERENCE, {'circle.speed': 5.0}, ['circle', 'speed', 'max_speed = 2']),

@@ -1,5 +1,7 @@
 """``ros2 run nmr_msgs_util live``: the suite's topics in the Foxglove app, without foxglove_bridge.
 
+usage: ros2 run nmr_msgs_util live [--ros-args -p port:=8765 -p host:=127.0.0.1 -r __ns:=/robot1]
+
 A Foxglove WebSocket server (the Foxglove SDK, ``foxglove-sdk``) on ``host:port``;
 open it in Foxglove with "Open connection" -> Foxglove WebSocket ->
 ``ws://HOST:PORT`` and the layout ``docs/foxglove_layout.json``. Channels (JSON

@@ -411,19 +411,17 @@ def play(node, bag: str, topics: Dict[str, TopicInfo], remaps: Dict[str, str], o
         window_ns = max([0, *opts.ahead_ns.values()]) + (
             int(opts.window_s * NS_PER_S) if opts.timing == 'header' else 0)
         published = 0
-        first = start_ns
-        control.restart(start_ns, opts.delay_s)  # the wait for subscribers is no part of the bag's time
+        first, delay = start_ns, opts.delay_s
         while ok():
             published += _play_once(player, control, gate, bag, topics, first, end_ns, schedule,
-                                    window_ns, opts, ok)
+                                    window_ns, opts, ok, delay)
             target = control.take_seek()
             if target is not None:
-                first = max(bag_start, min(target, end_ns))
+                first, delay = max(bag_start, min(target, end_ns)), 0.0
                 continue
             if not opts.loop:
                 break
-            first = start_ns
-            control.restart(start_ns, opts.delay_s)
+            first, delay = start_ns, opts.delay_s
         if ok():
             player.wait_for_acks()
         return published
@@ -435,11 +433,18 @@ def play(node, bag: str, topics: Dict[str, TopicInfo], remaps: Dict[str, str], o
 
 def _play_once(player: Player, control: PlaybackControl, gate: Optional[AnswerGate], bag: str,
                topics: Dict[str, TopicInfo], first_ns: int, end_ns: int, schedule, window_ns: int,
-               opts: PlayOptions, ok) -> int:
-    """One pass from ``first_ns`` to ``end_ns``; stops early on a seek (the caller restarts)."""
+               opts: PlayOptions, ok, delay_s: float) -> int:
+    """One pass from ``first_ns`` to ``end_ns``; stops early on a seek (the caller restarts).
+
+    The clock starts at ``first_ns`` (``delay_s`` later) when the first event is read, so
+    neither the wait for subscribers nor opening the bag makes the first messages late.
+    """
     messages = iter_raw(bag, topics, max(bag_time_range(bag)[0], first_ns - window_ns))
     published = 0
-    for due, item in playback_events(messages, first_ns, opts.clock_hz, end_ns, schedule, window_ns):
+    for n, (due, item) in enumerate(playback_events(messages, first_ns, opts.clock_hz, end_ns, schedule,
+                                                    window_ns)):
+        if n == 0:
+            control.restart(first_ns, delay_s)
         is_message = not isinstance(item, ClockTick)
         outcome = 'due' if gate is not None else control.wait_until(due, ok, is_message)
         if outcome in ('stop', 'seek') or not ok():
