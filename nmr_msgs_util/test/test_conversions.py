@@ -56,3 +56,17 @@ def test_pose_measurement_covariance():
     assert msg.pose.covariance[0] == pytest.approx(1e-4) and msg.pose.covariance[35] == pytest.approx(4e-4)
     s = conv.pose_measurement_to_state(msg)
     assert (s.x, s.y, s.yaw, s.v, s.omega) == pytest.approx((1.0, 2.0, 0.5, 0.0, 0.0))
+
+
+def test_odom_to_base_link_transform():
+    """The plant's /tf broadcast: base_link in odom at the odometry pose."""
+    t = conv.make_transform(1_500_000_000, 'robot1/odom', 'robot1/base_link', 1.5, -2.0, 0.7)
+    assert (t.header.stamp.sec, t.header.stamp.nanosec) == (1, 500_000_000)
+    assert (t.header.frame_id, t.child_frame_id) == ('robot1/odom', 'robot1/base_link')
+    assert (t.transform.translation.x, t.transform.translation.y, t.transform.translation.z) == (1.5, -2.0, 0.0)
+    assert conv.quaternion_to_yaw(t.transform.rotation) == pytest.approx(0.7, abs=1e-12)
+    # a point 1 m ahead of the robot lands at (x + cos yaw, y + sin yaw) in odom
+    r = t.transform.rotation
+    yaw = conv.quaternion_to_yaw(r)
+    assert r.x == r.y == 0.0 and r.z ** 2 + r.w ** 2 == pytest.approx(1.0)
+    assert (1.5 + math.cos(yaw), -2.0 + math.sin(yaw)) == pytest.approx((2.2648, -1.3558), abs=1e-4)

@@ -36,20 +36,13 @@ ideal unicycle; checked numerically in the tests).
 
 Interpretations and checks:
 
-* Kanayama et al. 1990 (their simulations) use K_x = 10 1/s, K_y = 64 1/m^2,
-  K_theta = 16 1/m (``KANAYAMA_1990``; the paper cases run with them).
-  Linearising about e = 0 with constant v_r > 0 gives
-  e_y'' + v_r K_theta e_y' + v_r^2 K_y e_y = 0, which is critically damped iff
-  K_y = K_theta^2 / 4 (16^2/4 = 64: yes), for *every* v_r > 0 (natural
-  frequency v_r sqrt(K_y)); the along-track error decays independently with
-  rate K_x.
-* Our defaults halve K_theta (K_theta = 8 1/m, K_y = 16 1/m^2, still
-  critically damped, natural frequency 4 v_r rad/s). On a lagging inner loop
-  (the mart_like plant) the 1990 values sit at the edge of stability: a
-  perturbation of 2 cm at 1 m/s (a stall, a law swapped in at speed) grew,
-  under |omega| saturation, into a limit cycle metres off the path (measured on
-  circle, sine and MART: 2.8-17 m after 15 s). With the halved gains every one
-  of those cases converged to < 15 mm.
+* Defaults K_x = 10 1/s, K_y = 64 1/m^2, K_theta = 16 1/m are the values of
+  Kanayama et al. 1990 (their simulations). Linearising about e = 0 with
+  constant v_r > 0 gives e_y'' + v_r K_theta e_y' + v_r^2 K_y e_y = 0, which is
+  critically damped iff K_y = K_theta^2 / 4 (16^2/4 = 64: yes), for *every*
+  v_r > 0 (the natural frequency v_r sqrt(K_y) = 8 v_r rad/s scales with v_r);
+  the along-track error decays independently with rate K_x. The paper
+  describes the choice for v_r = 1 m/s.
 * Seed 001's OCR prints "K_x Ax*" and "K_, psin": read as K_x dx^v and
   K_phi sin(dphi^v) with K_phi = Kanayama's K_theta.
 * The error is computed with the shared ``robot_frame_error`` (p - p_ref,
@@ -77,17 +70,14 @@ from nmr_msgs_util.types import ControllerOutput, ReferenceSample, RobotState, V
 
 @dataclass(frozen=True)
 class KanayamaGains:
-    """Gains of Kanayama's law; defaults: half Kanayama et al. 1990's K_theta (module docstring)."""
+    """Gains of Kanayama's law; defaults are Kanayama et al. 1990."""
 
     k_x: float = gain(10.0, 0.0, 1000.0, '1/s', 'K_x: along-track error gain')
-    k_y: float = gain(16.0, 0.0, 100000.0, '1/m^2', 'K_y: lateral error gain, times v_ref (critically damped: K_theta^2/4)')
-    k_theta: float = gain(8.0, 0.0, 1000.0, '1/m', 'K_theta: heading error gain, times v_ref')
+    k_y: float = gain(64.0, 0.0, 100000.0, '1/m^2', 'K_y: lateral error gain, times v_ref (critically damped: K_theta^2/4)')
+    k_theta: float = gain(16.0, 0.0, 1000.0, '1/m', 'K_theta: heading error gain, times v_ref')
 
     def __post_init__(self):
         validate(self)
-
-
-KANAYAMA_1990 = {'k_x': 10.0, 'k_y': 64.0, 'k_theta': 16.0}  # the paper's simulation gains
 
 
 def lyapunov(error, k_y: float) -> float:

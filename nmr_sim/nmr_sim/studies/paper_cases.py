@@ -36,7 +36,6 @@ import math
 from dataclasses import dataclass, field
 from typing import Dict, List
 
-from nmr_controllers.laws.kanayama import KANAYAMA_1990
 from nmr_sim.studies.scenario import Scenario
 
 TOPICS = ('cmd_vel', 'ground_truth', 'reference', 'tracking_error')
@@ -94,7 +93,7 @@ def cases() -> Dict[str, Case]:
             trajectory='circle', preset='paper_deadband', duration=40.0, controller_parameters=_geometric(2.0),
             # radius 0.03 m is beyond the default curvature limit (10 1/m): the paper uses it on purpose
             reference_parameters={'circle.speed': v, 'circle.yaw_rate': 1.0, 'limits.max_curvature': 100.0})
-        for law, params in (('geometric_tracker', _geometric(2.0)), ('kanayama_tracker', KANAYAMA_1990)):
+        for law, params in (('geometric_tracker', _geometric(2.0)), ('kanayama_tracker', {})):
             name = 'sim4' if law == 'geometric_tracker' else 'kanayama'
             add(f'seed001_{name}_v{v}', f'v_end = omega_end = {v}', controller=law, trajectory='circle',
                 preset='paper_deadband', duration=40.0, controller_parameters=params,
@@ -102,7 +101,7 @@ def cases() -> Dict[str, Case]:
     add('seed001_mart', 'geometric tracker', controller='geometric_tracker', trajectory='mart',
         preset='mart_like', duration=32.0, controller_parameters=_geometric(10.0))
     add('seed001_mart_kanayama', 'Kanayama', controller='kanayama_tracker', trajectory='mart',
-        preset='mart_like', duration=32.0, controller_parameters=KANAYAMA_1990)
+        preset='mart_like', duration=32.0)
 
     for variant in ('as_published', 'converging'):
         add(f'seed000_stabilizer_{variant}', variant, controller='smc_stabilizer', trajectory='setpoint',
