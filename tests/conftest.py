@@ -1,13 +1,15 @@
-"""Fixtures for the integration tests: an isolated ROS domain per test, and a
-closed-loop runner that starts real node processes over DDS and reads the bag."""
+"""Fixtures for the integration tests: an isolated ROS domain per test, a probe and a
+ProcessGroup on it, a second domain, and a closed-loop runner that starts real node
+processes over DDS and reads the bag."""
 from __future__ import annotations
 
 import pytest
 
 from nmr_msgs_util.series import load_run
 from nmr_sim.studies.demo import run_scenario
-from nmr_sim.studies.process_runner import allocate_domain
+from nmr_sim.studies.process_runner import ProcessGroup, allocate_domain
 from nmr_sim.studies.scenario import Scenario
+from ros_probe import Probe
 
 
 @pytest.fixture
@@ -31,3 +33,27 @@ def closed_loop(domain_id, tmp_path):
         return load_run(bag), codes, bag
 
     return run
+
+
+@pytest.fixture
+def probe(domain_id):
+    """A probe on the test's domain, shut down after the test."""
+    p = Probe(domain_id)
+    try:
+        yield p
+    finally:
+        p.close()
+
+
+@pytest.fixture
+def nodes(domain_id, tmp_path):
+    """A ProcessGroup on the test's domain (logs in tmp_path/logs); every process stopped after."""
+    with ProcessGroup(domain_id, tmp_path / 'logs') as group:
+        yield group
+
+
+@pytest.fixture
+def extra_domain(domain_id):
+    """A second free domain (the test's own is locked, so it cannot come back)."""
+    with allocate_domain() as other:
+        yield other

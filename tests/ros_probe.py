@@ -7,10 +7,8 @@ starts, so one test can hold probes on two domains. Nothing here sleeps a
 fixed time: every wait spins the probe's executor until a condition holds or
 a deadline passes.
 
-Also here, because pytest fixtures cannot be requested twice: ``nodes`` (a
-ProcessGroup fixture on the test's domain), ``extra_domain`` (a second
-domain id from ``process_runner.allocate_domain``, like ``domain_id``)
-and small helpers to start and wait for node processes.
+Also here: small helpers to start and wait for node processes. The
+fixtures (``probe``, ``nodes``, ``extra_domain``) are in ``conftest.py``.
 """
 from __future__ import annotations
 
@@ -26,7 +24,7 @@ from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 
-from nmr_sim.studies.process_runner import ProcessGroup, allocate_domain
+from nmr_sim.studies.process_runner import ProcessGroup
 
 DEFAULT_TIMEOUT = 20.0  # s: discovery takes up to 2.7 s unloaded; the machine is shared
 NS = 1e-9
@@ -231,28 +229,3 @@ def wait_for_log(group: ProcessGroup, name: str, text: str, timeout: float = DEF
             return False
         time.sleep(0.05)
     return True
-
-
-# -- fixtures -------------------------------------------------------------------
-@pytest.fixture
-def probe(domain_id):
-    """A probe on the test's domain, shut down after the test."""
-    p = Probe(domain_id)
-    try:
-        yield p
-    finally:
-        p.close()
-
-
-@pytest.fixture
-def nodes(domain_id, tmp_path):
-    """A ProcessGroup on the test's domain (logs in tmp_path/logs); every process stopped after."""
-    with ProcessGroup(domain_id, tmp_path / 'logs') as group:
-        yield group
-
-
-@pytest.fixture
-def extra_domain(domain_id):
-    """A second free domain (the test's own is locked, so it cannot come back)."""
-    with allocate_domain() as other:
-        yield other

@@ -6,7 +6,6 @@ import json
 import os
 import signal
 import subprocess
-import time
 from pathlib import Path
 
 import numpy as np
@@ -16,27 +15,11 @@ from nmr_msgs_util.bag_io import TYPESTORE, BagError, read_messages
 from nmr_msgs_util.conversions import NS_PER_S, stamp_to_ns
 from nmr_msgs_util.mcap_bag import SplitBagWriter, iter_raw
 from nmr_sim.studies.process_runner import NodeSpec, ProcessGroup, executable_path
+from ros_probe import wait_for_exit, wait_for_log
 
 pytestmark = pytest.mark.integration
 
 PLAYED = ('/odom', '/reference', '/reference_accel')
-
-
-def _wait_exit(group: ProcessGroup, name: str, timeout: float) -> int:
-    proc = group.processes[name]
-    try:
-        return proc.wait(timeout)
-    except subprocess.TimeoutExpired:
-        pytest.fail(f'{name} did not finish within {timeout} s:\n{group.log(name)[-2000:]}')
-
-
-def _wait_log(group: ProcessGroup, name: str, text: str, timeout: float = 15.0) -> None:
-    deadline = time.monotonic() + timeout
-    while text not in group.log(name):
-        group.check_alive()
-        if time.monotonic() > deadline:
-            pytest.fail(f'{name} never logged {text!r}:\n{group.log(name)[-2000:]}')
-        time.sleep(0.05)  # polling a child's log file, not synchronising on ROS
 
 
 def _commands(bag: Path) -> dict:
@@ -90,7 +73,7 @@ def test_record_play_record_returns_the_same_messages(domain_id, tmp_path):
         group.start(NodeSpec('nmr_msgs_util', 'play', 'player',
                              arguments=(str(source), '--rate', '2', '--wait-for-subscribers', '1',
                                         '--wait-timeout', '20')))
-        assert _wait_exit(group, 'player', 120) == 0, group.log('player')
+        assert wait_for_exit(group.processes['player'], 120) == 0, group.log('player')
         assert group.stop('recorder') == 0, group.log('recorder')
     original = {}
     for m in iter_raw(source):
@@ -120,7 +103,7 @@ def test_sigterm_gives_a_complete_split_bag_and_a_sigkilled_recording_is_recover
         group.start(NodeSpec('nmr_msgs_util', 'play', 'player',
                              arguments=(str(source), '--rate', '4', '--topics', 'odom',
                                         '--wait-for-subscribers', '2', '--wait-timeout', '20')))
-        assert _wait_exit(group, 'player', 120) == 0, group.log('player')
+        assert wait_for_exit(group.processes['player'], 120) == 0, group.log('player')
         # both recorders hold every message once the player's publisher has them all acknowledged
         assert group.stop('killed', sig=signal.SIGKILL) == -signal.SIGKILL
         assert group.stop('termed', sig=signal.SIGTERM) == 0, group.log('termed')
@@ -153,13 +136,13 @@ def test_controller_replayed_against_recorded_inputs_repeats_its_commands(closed
         # the controller's first command waits for the recorder and the player (both listen to
         # cmd_vel); the player waits for the controller on each input, then, in lockstep, for the
         # command of each odom before the next: no step can be lost however loaded the machine
-        _wait_log(group, 'recorder', 'recording /cmd_vel')
+        assert wait_for_log(group, 'recorder', 'recording /cmd_vel'), group.log('recorder')
         group.start(NodeSpec('nmr_msgs_util', 'play', 'player',
                              arguments=(str(original), '--topics', *PLAYED, '--clock', '100', '--timing', 'header',
                                         '--publish-ahead', '/reference:0.002', '--publish-ahead', '/reference_accel:0.002',
                                         '--lockstep', 'odom:cmd_vel',
                                         '--wait-for-subscribers', '1', '--wait-timeout', '20')))
-        assert _wait_exit(group, 'player', 120) == 0, group.log('player')
+        assert wait_for_exit(group.processes['player'], 120) == 0, group.log('player')
         codes = group.stop_all()
         assert codes['recorder'] == 0, group.log('recorder')
     before, after = _commands(original), _commands(replay)

@@ -15,7 +15,7 @@ from rosgraph_msgs.msg import Clock
 from nmr_msgs_util import conversions as conv
 from nmr_sim.studies.process_runner import NodeSpec
 from nmr_sim.studies.scenario import Scenario, closed_loop_nodes
-from ros_probe import NS, nodes, probe, wait_for_exit, wait_for_log  # noqa: F401 (fixtures)
+from ros_probe import NS, wait_for_exit, wait_for_log
 
 pytestmark = pytest.mark.integration
 

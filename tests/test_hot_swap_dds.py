@@ -24,7 +24,7 @@ from geometry_msgs.msg import TwistStamped, Vector3Stamped
 from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.types import VelocityCommand
 from nmr_sim.studies.scenario import Scenario, closed_loop_nodes
-from ros_probe import nodes, probe, stamp_s  # noqa: F401 (fixtures)
+from ros_probe import stamp_s
 
 pytestmark = pytest.mark.integration
 

@@ -13,7 +13,7 @@ from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.types import VelocityCommand
 from nmr_sim.studies import demo
 from nmr_sim.studies.process_runner import NodeSpec, ProcessGroup
-from ros_probe import Probe, extra_domain  # noqa: F401 (fixture)
+from ros_probe import Probe
 
 pytestmark = pytest.mark.integration
 

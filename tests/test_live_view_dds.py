@@ -14,7 +14,7 @@ from websockets.sync.client import connect
 
 from nmr_msgs_util import conversions as conv
 from nmr_sim.studies.process_runner import NodeSpec
-from ros_probe import nodes, probe, wait_for_log  # noqa: F401 (fixtures)
+from ros_probe import wait_for_log
 
 pytestmark = pytest.mark.integration
 MESSAGE_DATA = 0x01  # server -> client binary opcode of the Foxglove WebSocket protocol

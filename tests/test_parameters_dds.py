@@ -9,7 +9,7 @@ from nav_msgs.msg import Odometry
 
 from nmr_msgs_util import conversions as conv
 from nmr_sim.studies.process_runner import NodeSpec
-from ros_probe import nodes, probe, wait_for_exit  # noqa: F401 (fixtures)
+from ros_probe import wait_for_exit
 
 pytestmark = pytest.mark.integration
 

@@ -16,7 +16,7 @@ from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.types import VelocityCommand
 from nmr_sim.studies.process_runner import NodeSpec
 from nmr_sim.studies.scenario import Scenario, closed_loop_nodes
-from ros_probe import NS, Probe, finite, nodes, probe, stamp_s, wait_for_exit, wait_for_log  # noqa: F401 (fixtures)
+from ros_probe import NS, Probe, finite, stamp_s, wait_for_exit, wait_for_log
 
 pytestmark = pytest.mark.integration
 

@@ -18,7 +18,6 @@ from std_srvs.srv import Trigger
 from nmr_msgs_util.conversions import NS_PER_S, stamp_to_ns
 from nmr_msgs_util.mcap_bag import iter_raw
 from nmr_sim.studies.process_runner import NodeSpec, executable_path
-from ros_probe import nodes, probe  # noqa: F401 (fixtures)
 from test_bag_tools_dds import _synthetic_bag
 
 pytestmark = pytest.mark.integration

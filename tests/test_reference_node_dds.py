@@ -12,7 +12,6 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from nmr_msgs_util import conversions as conv
 from nmr_sim.studies.process_runner import NodeSpec
 from nmr_sim.reference import make_reference
-from ros_probe import nodes, probe  # noqa: F401 (fixtures)
 
 pytestmark = pytest.mark.integration
 

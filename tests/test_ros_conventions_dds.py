@@ -14,7 +14,7 @@ from std_srvs.srv import Trigger
 from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.types import VelocityCommand
 from nmr_sim.studies.process_runner import NodeSpec
-from ros_probe import nodes, probe, wait_for_log  # noqa: F401 (fixtures)
+from ros_probe import wait_for_log
 
 pytestmark = pytest.mark.integration
 
