@@ -20,7 +20,8 @@ CONTROLLER = ('nmr_controllers', 'geometric_tracker')
 # (node, parameters, text every error line must hold: the parameter name and its range)
 BAD_START = {
     'plant_rate_negative': (PLANT, {'rate': -1.0}, ["'rate'", 'Min: 1.0, Max: 10000.0']),
-    'plant_rate_integer': (PLANT, {'rate': -1}, ["'rate'", "expecting type 'DOUBLE'", 'range [1.0, 10000.0] Hz']),
+    # an integer for a float is taken as that float (-p rate:=-1 as -1.0), and refused by its range
+    'plant_rate_integer': (PLANT, {'rate': -1}, ["'rate'", 'Min: 1.0, Max: 10000.0']),
     'plant_preset_nonsense': (PLANT, {'preset': 'nonsense'},
                               ["'preset'", "['harsh', 'ideal', 'mart_like', 'paper_deadband']"]),
     'plant_deadband_negative': (PLANT, {'deadband_linear': -1.0}, ["'deadband_linear'", 'Min: 0.0, Max: 10.0']),

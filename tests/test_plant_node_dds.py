@@ -107,45 +107,48 @@ def test_bad_commands_are_rejected_and_the_node_keeps_running(nodes, probe, bad)
     nodes.check_alive()
 
 
-def test_twist_and_twist_stamped_commands(nodes, probe, domain_id):
+def test_plants_follow_the_cmd_vel_type_that_is_published(nodes, probe, domain_id):
+    """teleop_twist_keyboard publishes Twist, a stamped controller TwistStamped: a real-time
+    plant names a publisher of the other type, follows its type while it is the only one,
+    and goes back to its configured type when that is published too."""
     # /stamped: the default (TwistStamped); /plain: stamped_cmd_vel:=false (Twist)
     nodes.start(plant_spec('plant_stamped', '/stamped', rate=50.0))
     nodes.start(plant_spec('plant_plain', '/plain', rate=50.0, stamped_cmd_vel=False))
     truth = {ns: probe.subscribe(Odometry, f'/{ns}/ground_truth', 100) for ns in ('stamped', 'plain')}
-    # the wrong type on each topic comes from a second participant (one topic, one type per participant)
-    with Probe(domain_id, 'wrong_types') as wrong:
-        wrong_pub = {'stamped': wrong.publisher(Twist, '/stamped/cmd_vel'),
-                     'plain': wrong.publisher(TwistStamped, '/plain/cmd_vel')}
-        # both plants discovered and running (their cmd_vel subscriptions are in the graph)
-        for ns in ('stamped', 'plain'):
-            probe.wait_for_messages(truth[ns], 1)
-            assert wrong.spin_until(lambda: wrong.node.count_subscribers(f'/{ns}/cmd_vel') >= 1)
-        types = {ns: [i.topic_type for i in wrong.node.get_subscriptions_info_by_topic(f'/{ns}/cmd_vel')]
-                 for ns in ('stamped', 'plain')}
-        assert types == {'stamped': ['geometry_msgs/msg/TwistStamped'], 'plain': ['geometry_msgs/msg/Twist']}
-        for pub in wrong_pub.values():
-            assert pub.get_subscription_count() == 0  # a type mismatch never matches
-        # 1 s of wrong-type commands: neither robot moves
-        for ns in truth:
-            truth[ns].clear()
+    configured = {'stamped': 'geometry_msgs/msg/TwistStamped', 'plain': 'geometry_msgs/msg/Twist'}
+    # the other type on each topic comes from a second participant (one topic, one type per participant)
+    with Probe(domain_id, 'other_types') as other:
+        other_pub = {'stamped': (other.publisher(Twist, '/stamped/cmd_vel'), lambda: unstamped(0.5, 0.0)),
+                     'plain': (other.publisher(TwistStamped, '/plain/cmd_vel'),
+                               lambda: stamped(0.5, 0.0, other.now_ns()))}
 
-        def send_wrong():
-            wrong_pub['stamped'].publish(unstamped(0.5, 0.0))
-            wrong_pub['plain'].publish(stamped(0.5, 0.0, wrong.now_ns()))
-        end = time.monotonic() + 1.0
-        while time.monotonic() < end:
-            send_wrong()
-            wrong.spin_for(0.01)
-            probe.spin_for(0.01)
+        def drive_until(ns, condition, also=None, timeout=20.0):
+            end = time.monotonic() + timeout
+            while time.monotonic() < end:
+                pub, make = other_pub[ns]
+                pub.publish(make())
+                if also:
+                    also()
+                other.spin_for(0.01)
+                probe.spin_for(0.01)
+                if condition(truth[ns].messages):
+                    return True
+            return False
+
         for ns in truth:
-            assert len(truth[ns]) > 10 and all(speed(m) == 0.0 for m in truth[ns].messages), ns
-    # the right type moves each robot
-    right = {'stamped': (probe.publisher(TwistStamped, '/stamped/cmd_vel'), lambda: stamped(0.5, 0.0, probe.now_ns())),
-             'plain': (probe.publisher(Twist, '/plain/cmd_vel'), lambda: unstamped(0.5, 0.0))}
-    for ns, (pub, make) in right.items():
-        probe.wait_for_subscribers(pub)
-        assert probe.collect(truth[ns], lambda ms: ms and speed(ms[-1]) == pytest.approx(0.5),
-                             every=lambda: pub.publish(make())), ns
+            probe.wait_for_messages(truth[ns], 1)
+            assert drive_until(ns, lambda ms: ms and speed(ms[-1]) == pytest.approx(0.5)), ns
+            log = nodes.log(f'plant_{ns}')
+            other_type = 'geometry_msgs/msg/Twist' if ns == 'stamped' else 'geometry_msgs/msg/TwistStamped'
+            assert f'/other_types publishes /{ns}/cmd_vel as {other_type}' in log, log
+            assert f'cmd_vel: now subscribed as {other_type}' in log, log
+        # the configured type published as well (at 0.3 m/s): it wins
+        right = {'stamped': (probe.publisher(TwistStamped, '/stamped/cmd_vel'), lambda: stamped(0.3, 0.0, probe.now_ns())),
+                 'plain': (probe.publisher(Twist, '/plain/cmd_vel'), lambda: unstamped(0.3, 0.0))}
+        for ns, (pub, make) in right.items():
+            assert drive_until(ns, lambda ms: ms and speed(ms[-1]) == pytest.approx(0.3),
+                               also=lambda: pub.publish(make())), ns
+            assert f'cmd_vel: now subscribed as {configured[ns]}' in nodes.log(f'plant_{ns}')
     nodes.check_alive()
 
 

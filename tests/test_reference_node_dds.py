@@ -18,7 +18,9 @@ pytestmark = pytest.mark.integration
 
 def test_path_is_latched_and_samples_follow_the_trajectory(nodes, probe):
     # a short line (2 m at 0.5 m/s after the 2 s ramp) that starts 1 s late
-    params = {'trajectory': 'line', 'rate': 50.0, 'start_time': 1.0, 'line.speed': 0.5, 'line.length': 2.0}
+    # start_on subscriber: the probe is no controller (the default start waits for one)
+    params = {'trajectory': 'line', 'rate': 50.0, 'start_time': 1.0, 'line.speed': 0.5, 'line.length': 2.0,
+              'start_on': 'subscriber'}
     nodes.start(NodeSpec('nmr_sim', 'reference_trajectory', 'reference_trajectory', params))
     # the accelerations' reader matched first: the node's clock starts once `reference`
     # has a subscriber, and every sample's acceleration must reach us
@@ -56,7 +58,7 @@ def test_bounded_reference_holds_its_final_pose(nodes, probe):
     # 2 m at 1 m/s with 1.5 s ramps up and down (peak 1.25 m/s^2 < max_accel 2 m/s^2):
     # over at 3.5 s; then v = omega = 0 at the end pose
     params = {'trajectory': 'line', 'rate': 50.0, 'line.speed': 1.0, 'line.length': 2.0,
-              'line.ramp_start': 0.0, 'line.ramp_end': 1.5}
+              'line.ramp_start': 0.0, 'line.ramp_end': 1.5, 'start_on': 'subscriber'}
     nodes.start(NodeSpec('nmr_sim', 'reference_trajectory', 'reference_trajectory', params))
     samples = probe.subscribe(Odometry, 'reference', qos=100)
     assert probe.collect(samples, lambda msgs: len(msgs) >= 250, timeout=30.0), len(samples)
@@ -72,7 +74,7 @@ def test_bounded_reference_holds_its_final_pose(nodes, probe):
 def test_path_topic_holds_then_follows_each_path_from_the_current_state(nodes, probe):
     from geometry_msgs.msg import PoseStamped
     params = {'trajectory': 'path_topic', 'rate': 50.0, 'path_topic.speed': 1.0, 'path_topic.accel': 2.0,
-              'path_topic.lateral_accel': 1.0}
+              'path_topic.lateral_accel': 1.0, 'start_on': 'subscriber'}
     nodes.start(NodeSpec('nmr_sim', 'reference_trajectory', 'reference_trajectory', params))
     samples = probe.subscribe(Odometry, 'reference', qos=1000)
     pub = probe.publisher(Path, 'path')

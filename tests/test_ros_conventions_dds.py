@@ -7,7 +7,7 @@ from __future__ import annotations
 import signal
 
 import pytest
-from geometry_msgs.msg import PoseWithCovarianceStamped, Twist, TwistStamped
+from geometry_msgs.msg import PoseWithCovarianceStamped, TwistStamped
 from nav_msgs.msg import Odometry
 from std_srvs.srv import Trigger
 
@@ -70,19 +70,20 @@ def test_frame_prefix_initialpose_and_resumed_commands(nodes, probe):
     probe.wait_for_subscribers(cmd)
     assert probe.collect(odom, lambda ms: ms[-1].twist.twist.linear.x > 0.19, every=drive)
     assert wait_for_log(nodes, 'diff_drive_sim', 'cmd_vel timed out', probe=probe)
-    assert probe.collect(odom, lambda ms: ms[-1].twist.twist.linear.x > 0.19, every=drive)
-    assert wait_for_log(nodes, 'diff_drive_sim', 'cmd_vel resumed', probe=probe)
+    log = lambda: nodes.log('diff_drive_sim')  # noqa: E731
+    assert probe.spin_until(lambda: 'cmd_vel resumed' in log(), every=drive, period=0.05), log()
+    assert log().index('cmd_vel timed out') < log().index('cmd_vel resumed')
 
 
-@pytest.mark.parametrize('package, executable, arguments', [
-    ('nmr_msgs_util', 'record', ('-o', 'BAG', 'odom')),
-    ('nmr_sim', 'diff_drive_sim', ()),
-    ('nmr_controllers', 'smc_tracker', ()),
+@pytest.mark.parametrize('package, executable, arguments, started', [
+    ('nmr_msgs_util', 'record', ('-o', 'BAG', 'odom'), 'recording /odom'),
+    ('nmr_sim', 'diff_drive_sim', (), 'preset mart_like'),
+    ('nmr_controllers', 'smc_tracker', (), 'smc_tracker: '),
 ])
-def test_sigint_shutdown_is_quiet(nodes, probe, tmp_path, package, executable, arguments):
+def test_sigint_shutdown_is_quiet(nodes, probe, tmp_path, package, executable, arguments, started):
     args = tuple(str(tmp_path / 'bag') if a == 'BAG' else a for a in arguments)
     nodes.start(NodeSpec(package, executable, executable, {}, arguments=args))
-    probe.subscribe(Twist, 'unused')  # a second participant, so the node has peers at shutdown
-    assert wait_for_log(nodes, executable, '[INFO]', probe=probe)
+    probe.publisher(Odometry, 'odom')  # a peer at shutdown (and something to record)
+    assert wait_for_log(nodes, executable, started, probe=probe), nodes.log(executable)
     assert nodes.stop(executable, sig=signal.SIGINT) == 0
     assert 'Failed to publish log message to rosout' not in nodes.log(executable), nodes.log(executable)

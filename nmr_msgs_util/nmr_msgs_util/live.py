@@ -85,6 +85,9 @@ def command(msg) -> dict:
     return {'timestamp': _time(msg.header.stamp), 'v': msg.twist.linear.x, 'omega': msg.twist.angular.z}
 
 
+LATCHED = ('/reference_path',)  # re-sent to each new subscriber
+
+
 # -- node --------------------------------------------------------------------------
 def _make_node():
     import foxglove
@@ -102,7 +105,9 @@ def _make_node():
             super().__init__('live_view')
             host = declare(self, 'host', '127.0.0.1', 'address the WebSocket server listens on', read_only=True)
             port = declare(self, 'port', 8765, 'WebSocket port (0: any free port)', '', 0, 65535, read_only=True)
-            self._server = foxglove.start_server(name='nmr live view', host=host, port=port)
+            self._latched = {}  # topic -> last (data, log time) of the transient-local topics
+            self._server = foxglove.start_server(name='nmr live view', host=host, port=port,
+                                                 server_listener=self)
             self._channels = {
                 topic: foxglove.Channel(topic, message_encoding='json', schema=foxglove.Schema(
                     name=name, encoding='jsonschema', data=json.dumps(schema).encode()))
@@ -124,7 +129,21 @@ def _make_node():
 
         def _log(self, topic: str, message: dict) -> None:
             ts = message['timestamp']
-            self._channels[topic].log(json.dumps(message).encode(), log_time=ts['sec'] * 1_000_000_000 + ts['nsec'])
+            data, log_time = json.dumps(message).encode(), ts['sec'] * 1_000_000_000 + ts['nsec']
+            if topic in LATCHED:
+                self._latched[topic] = (data, log_time)
+            self._channels[topic].log(data, log_time=log_time)
+
+        # foxglove.ServerListener (called from the server's thread)
+        def on_subscribe(self, client, channel) -> None:
+            """A client that subscribes after the path was published gets it too, as a late
+            ROS subscriber of the transient-local topic would."""
+            last = self._latched.get(channel.topic)
+            if last is not None:
+                self._channels[channel.topic].log(last[0], log_time=last[1])
+
+        def on_unsubscribe(self, client, channel) -> None:
+            pass
 
         def close(self) -> None:
             self._server.stop()

@@ -85,5 +85,11 @@ def run(argv: Sequence[str], make_node: Callable[[], 'rclpy.node.Node'],
     finally:
         if node is not None:
             _close(node)
-        rclpy.try_shutdown()
+        try:
+            rclpy.try_shutdown()
+        except RuntimeError:
+            # the signal handler's thread shut the context down between try_shutdown's check
+            # and its rcl_shutdown ("rcl_shutdown already called"): shut down is what we wanted
+            if rclpy.ok():
+                raise
     return code
