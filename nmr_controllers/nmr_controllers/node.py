@@ -112,6 +112,7 @@ class ControllerNode(Node):
         self._stop_told = False  # a stop was logged: say so when commands resume
         self._references = ReferenceBuffer()
         self._pairing = ReferencePairing()
+        self._unpaired_told = 0
         self._waiting_since: Optional[float] = None
 
         # lockstep: a history deep enough for a recorder that lags behind (see plant_node)
@@ -219,9 +220,10 @@ class ControllerNode(Node):
             self._add_references(self._pairing.add_accel(conv.stamp_to_ns(msg.header.stamp), msg))
 
     def _add_references(self, entries) -> None:
-        if self._pairing.unpaired:
-            self.get_logger().warn(f'{self._pairing.unpaired} references without reference_accel: using zero '
-                                   'dv/dt, domega/dt for them', throttle_duration_sec=5.0)
+        if self._pairing.unpaired > self._unpaired_told:
+            self._unpaired_told = self._pairing.unpaired
+            self.get_logger().warn(f'{self._pairing.unpaired} references without reference_accel so far: using '
+                                   'zero dv/dt, domega/dt for them', throttle_duration_sec=5.0)
         for stamp, msg, accel in entries:
             sample = conv.odometry_to_reference(msg, accel)
             # refuse a non-finite sample (it would saturate the command, see _on_state): the
