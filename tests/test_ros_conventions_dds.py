@@ -5,6 +5,7 @@ node shuts down without rosout noise."""
 from __future__ import annotations
 
 import signal
+from pathlib import Path
 
 import pytest
 from geometry_msgs.msg import PoseWithCovarianceStamped, TwistStamped
@@ -17,6 +18,8 @@ from nmr_sim.studies.process_runner import NodeSpec
 from ros_probe import wait_for_log
 
 pytestmark = pytest.mark.integration
+
+SAMPLE_BAG = Path(__file__).resolve().parents[1] / 'bags' / 'samples' / 'seed001_mart'
 
 
 def reference(**parameters) -> NodeSpec:
@@ -79,11 +82,18 @@ def test_frame_prefix_initialpose_and_resumed_commands(nodes, probe):
     ('nmr_msgs_util', 'record', ('-o', 'BAG', 'odom'), 'recording /odom'),
     ('nmr_sim', 'diff_drive_sim', (), 'preset mart_like'),
     ('nmr_controllers', 'smc_tracker', (), 'smc_tracker: '),
+    ('nmr_msgs_util', 'play', (str(SAMPLE_BAG), '--loop', '--clock'), None),
 ])
 def test_sigint_shutdown_is_quiet(nodes, probe, tmp_path, package, executable, arguments, started):
     args = tuple(str(tmp_path / 'bag') if a == 'BAG' else a for a in arguments)
     nodes.start(NodeSpec(package, executable, executable, {}, arguments=args))
-    probe.publisher(Odometry, 'odom')  # a peer at shutdown (and something to record)
-    assert wait_for_log(nodes, executable, started, probe=probe), nodes.log(executable)
+    if started:
+        probe.publisher(Odometry, 'odom')  # a peer at shutdown (and something to record)
+        assert wait_for_log(nodes, executable, started, probe=probe), nodes.log(executable)
+    else:  # the player: until it plays to us
+        probe.wait_for_messages(probe.subscribe(Odometry, 'ground_truth'), 5)
     assert nodes.stop(executable, sig=signal.SIGINT) == 0
-    assert 'Failed to publish log message to rosout' not in nodes.log(executable), nodes.log(executable)
+    log = nodes.log(executable)
+    # (a SIGINT that lands while rclpy builds its executor can still print rclpy's own
+    # "Exception ignored in ... __del__": not ours, and the exit stays clean)
+    assert 'Failed to publish log message to rosout' not in log and 'ExternalShutdownException' not in log, log

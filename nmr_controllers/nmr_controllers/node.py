@@ -80,6 +80,32 @@ class ControllerNode(Node):
         self.law = cls(self._gains.value)
         self._limits = DataclassParameters(self, CommandLimits, on_change=self._set_limits)
         self._limiter = CommandLimiter(self._limits.value)
+        rate = self._declare_parameters(cls)
+        self._state: Optional[RobotState] = None
+        self._state_stamp: Optional[int] = None
+        self._dropped: Optional[tuple] = None  # the last out-of-order (stamp, state)
+        self._tick_stamp: Optional[int] = None
+        self._last_computed: Optional[int] = None
+        self._stopped = True
+        self._stop_told = False  # a stop was logged: say so when commands resume
+        self._references = ReferenceBuffer()
+        self._pairing = ReferencePairing()
+        self._unpaired_told = 0
+        self._waiting_since: Optional[float] = None
+        self._create_interfaces()
+        self._jumps = watch_time_jumps(self, self._on_time_jump)
+        self._jump_threshold_ns = int(self.get_parameter('time_jump_threshold').value / NS)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(1.0, self._cmd_types.check, clock=steady)
+        if self._lockstep:
+            # sim time stands still while the plant waits for us: poll the gate on the wall clock
+            self.create_timer(0.05, self._lockstep_poll, clock=steady)
+        else:
+            self.create_timer(1.0 / rate, self._on_timer)
+        self.get_logger().info(f'{law_name}: {self._gains.value}, {"lockstep" if self._lockstep else f"{rate} Hz"}')
+
+    def _declare_parameters(self, cls) -> float:
+        """The node's own parameters (the law's gains and the limits are declared apart); returns the rate."""
         rate = declare(self, 'rate', 100.0, 'control rate in real time', 'Hz', 0.1, 2000.0, read_only=True)
         self._period = 1.0 / rate  # the limiter's dt when the time since the last command is unknown
         self._lockstep = declare(self, 'lockstep', False,
@@ -98,23 +124,13 @@ class ControllerNode(Node):
         self._wait_for = declare(self, 'wait_for_subscribers', 1,
                                  'lockstep: cmd_vel subscribers (plant, recorder) needed before the first command',
                                  '', 0, 1000, read_only=True)
-
         # a state-feedback law may also be fed the noisy pose alone (to compare with output feedback)
         self._pose_only = declare(self, 'measurement', cls.measurement,
                                   "input: 'odom' (pose and velocity) or 'pose' (pose_measurement only)",
                                   options=('odom', 'pose'), read_only=True) == 'pose'
-        self._state: Optional[RobotState] = None
-        self._state_stamp: Optional[int] = None
-        self._dropped: Optional[tuple] = None  # the last out-of-order (stamp, state)
-        self._tick_stamp: Optional[int] = None
-        self._last_computed: Optional[int] = None
-        self._stopped = True
-        self._stop_told = False  # a stop was logged: say so when commands resume
-        self._references = ReferenceBuffer()
-        self._pairing = ReferencePairing()
-        self._unpaired_told = 0
-        self._waiting_since: Optional[float] = None
+        return rate
 
+    def _create_interfaces(self) -> None:
         # lockstep: a history deep enough for a recorder that lags behind (see plant_node)
         depth = 1000 if self._lockstep else 10
         cmd_type = TwistStamped if self._stamped else Twist
@@ -128,16 +144,6 @@ class ControllerNode(Node):
             self.create_subscription(Odometry, 'odom', self._on_odom, 10)
         self.create_subscription(Odometry, 'reference', self._on_reference, 50)
         self._accel_sub = self.create_subscription(AccelStamped, 'reference_accel', self._on_accel, 50)
-        self._jumps = watch_time_jumps(self, self._on_time_jump)
-        self._jump_threshold_ns = int(self.get_parameter('time_jump_threshold').value / NS)
-        steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(1.0, self._cmd_types.check, clock=steady)
-        if self._lockstep:
-            # sim time stands still while the plant waits for us: poll the gate on the wall clock
-            self.create_timer(0.05, self._lockstep_poll, clock=steady)
-        else:
-            self.create_timer(1.0 / rate, self._on_timer)
-        self.get_logger().info(f'{law_name}: {self._gains.value}, {"lockstep" if self._lockstep else f"{rate} Hz"}')
 
     # -- parameters -------------------------------------------------------
     def _set_gains(self, gains) -> None:

@@ -6,6 +6,7 @@ import sys
 from typing import Callable, Optional, Sequence
 
 import rclpy
+import rclpy.logging
 from rclpy.executors import ExternalShutdownException
 
 from nmr_msgs_util.errors import Completed, NmrError, one_line
@@ -35,23 +36,25 @@ def run_node(node_class: Callable[..., 'rclpy.node.Node'], args: Optional[Sequen
     return run(argv, lambda: node_class(**kwargs))
 
 
-def _close(node) -> None:
-    """``node.close()`` (if it has one), then destroy the node.
+def closing_logger(node):
+    """The node's logger, or after a SIGINT/SIGTERM a console-only one.
 
-    After a SIGINT/SIGTERM rclpy has already shut the context down, and every line
-    logged to the node's logger then printed 'Failed to publish log message to
-    rosout'. The node is destroyed first then (its rosout publisher goes with it),
-    so close()'s log lines reach the console only.
+    rclpy's signal handler shuts the context down first; a line logged to the node's
+    logger then printed 'Failed to publish log message to rosout'. A logger of another
+    name has no rosout publisher, so its lines reach the console only.
     """
-    close = getattr(node, 'close', None)
     if rclpy.ok():
-        if close is not None:
-            close()
-        node.destroy_node()
-        return
-    node.destroy_node()
+        return node.get_logger()
+    return rclpy.logging.get_logger(f'{node.get_logger().name}.closing')
+
+
+def _close(node) -> None:
+    """``node.close()`` (if it has one: it must finish first, e.g. a bag's index and metadata,
+    even when destroying the node hangs in DDS), then destroy the node."""
+    close = getattr(node, 'close', None)
     if close is not None:
         close()
+    node.destroy_node()
 
 
 def run(argv: Sequence[str], make_node: Callable[[], 'rclpy.node.Node'],

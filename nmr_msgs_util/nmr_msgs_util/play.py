@@ -141,6 +141,15 @@ def parse_remaps(remaps: Sequence[str]) -> Dict[str, str]:
     return out
 
 
+def _spin(executor) -> None:
+    """The player's executor thread; a SIGINT shuts the context down under it: the end, not an error."""
+    from rclpy.executors import ExternalShutdownException
+    try:
+        executor.spin()
+    except ExternalShutdownException:
+        pass
+
+
 def select_topics(available: Dict[str, TopicInfo], wanted: Optional[Sequence[str]]) -> List[str]:
     """The bag topics to play (all, or the ``--topics`` given; unknown names are an error)."""
     if not wanted:
@@ -400,7 +409,7 @@ def play(node, bag: str, topics: Dict[str, TopicInfo], remaps: Dict[str, str], o
     PlayerInterface(node, control, bag_start, opts.start_offset)
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
-    spinner = threading.Thread(target=executor.spin, name='player-executor', daemon=True)
+    spinner = threading.Thread(target=_spin, args=(executor,), name='player-executor', daemon=True)
     spinner.start()
     keyboard = Keyboard(control, node.get_logger().info) if opts.keyboard and sys.stdin.isatty() else None
     try:
@@ -460,9 +469,8 @@ def _play_once(player: Player, control: PlaybackControl, gate: Optional[AnswerGa
     return published
 
 
-def main(args: Optional[List[str]] = None) -> int:
-    argv = list(sys.argv if args is None else args)
-    cut = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
+def _parser() -> argparse.ArgumentParser:
+    """The command line, option for option as ros2 bag play has it (README: bag section)."""
     parser = argparse.ArgumentParser(prog='play', description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('bag', help='bag directory (metadata.yaml + .mcap files)')
@@ -510,6 +518,51 @@ def main(args: Optional[List[str]] = None) -> int:
                         help='wait until every played topic has N subscribers')
     parser.add_argument('--wait-timeout', type=float, default=30.0, metavar='S',
                         help='give up waiting for subscribers after S seconds (error)')
+    return parser
+
+
+def _plan(opts):
+    """(topics, PlayOptions, remaps) of the parsed options; NmrError on a bag or option that cannot be played."""
+    until_ns = opts.playback_until_nsec if opts.playback_until_sec is None else int(opts.playback_until_sec * NS_PER_S)
+    available = bag_topics(opts.bag)
+    if not available:
+        raise NmrError(f'{opts.bag}: the bag has no topics')
+    wanted = opts.topics
+    if opts.clock and wanted:  # we publish our own /clock: asking for it is no error
+        wanted = [t for t in wanted if t.lstrip('/') != CLOCK_TOPIC.lstrip('/')]
+    names = filter_topics(select_topics(available, wanted), opts.regex, opts.exclude_topics,
+                          opts.exclude_regex) if wanted or not opts.topics else []
+    if opts.clock:
+        names = [t for t in names if t != CLOCK_TOPIC]
+    if not names:
+        raise NmrError('no topic left to play after --regex / --exclude-topics / --exclude-regex')
+    topics = {t: available[t] for t in names}
+    overrides = {}
+    if opts.qos_profile_overrides_path:
+        overrides = parse_qos_overrides(_load_yaml(opts.qos_profile_overrides_path),
+                                        opts.qos_profile_overrides_path)
+    lockstep = parse_lockstep(opts.lockstep)
+    if lockstep:
+        if lockstep[0] not in topics:
+            raise NmrError(f'--lockstep: {lockstep[0]} is not among the played topics')
+        if lockstep[1] not in available:
+            raise NmrError(f'--lockstep: {lockstep[1]} is not in the bag, so its type is unknown')
+        lockstep = (lockstep[0], lockstep[1], available[lockstep[1]].msgtype)
+    play_opts = PlayOptions(
+        rate=opts.rate, start_offset=opts.start_offset, clock_hz=opts.clock, loop=opts.loop,
+        wait_for=opts.wait_for_subscribers, wait_timeout=opts.wait_timeout, timing=opts.timing,
+        ahead_ns=parse_ahead(opts.publish_ahead), window_s=opts.reorder_window, lockstep=lockstep,
+        lockstep_timeout=opts.lockstep_timeout, start_paused=opts.start_paused, delay_s=opts.delay,
+        duration_s=opts.playback_duration, until_ns=until_ns, qos_overrides=overrides,
+        keyboard=not opts.disable_keyboard_controls)
+    remaps = parse_remaps(opts.remap)
+    return topics, play_opts, remaps
+
+
+def main(args: Optional[List[str]] = None) -> int:
+    argv = list(sys.argv if args is None else args)
+    cut = argv.index('--ros-args') if '--ros-args' in argv else len(argv)
+    parser = _parser()
     opts = parser.parse_args(argv[1:cut])
     if not MIN_RATE <= opts.rate <= MAX_RATE or opts.start_offset < 0 or opts.clock < 0 \
             or opts.wait_for_subscribers < 0 or opts.delay < 0 or opts.playback_duration < 0:
@@ -517,37 +570,8 @@ def main(args: Optional[List[str]] = None) -> int:
                      '--playback-duration, --wait-for-subscribers >= 0')
     if opts.playback_until_sec is not None and opts.playback_until_nsec is not None:
         parser.error('give --playback-until-sec or --playback-until-nsec, not both')
-    until_ns = opts.playback_until_nsec if opts.playback_until_sec is None else int(opts.playback_until_sec * NS_PER_S)
     try:
-        available = bag_topics(opts.bag)
-        if not available:
-            raise NmrError(f'{opts.bag}: the bag has no topics')
-        names = filter_topics(select_topics(available, opts.topics), opts.regex, opts.exclude_topics,
-                              opts.exclude_regex)
-        if opts.clock:
-            names = [t for t in names if t != CLOCK_TOPIC]  # we publish our own
-        if not names:
-            raise NmrError('no topic left to play after --regex / --exclude-topics / --exclude-regex')
-        topics = {t: available[t] for t in names}
-        overrides = {}
-        if opts.qos_profile_overrides_path:
-            overrides = parse_qos_overrides(_load_yaml(opts.qos_profile_overrides_path),
-                                            opts.qos_profile_overrides_path)
-        lockstep = parse_lockstep(opts.lockstep)
-        if lockstep:
-            if lockstep[0] not in topics:
-                raise NmrError(f'--lockstep: {lockstep[0]} is not among the played topics')
-            if lockstep[1] not in available:
-                raise NmrError(f'--lockstep: {lockstep[1]} is not in the bag, so its type is unknown')
-            lockstep = (lockstep[0], lockstep[1], available[lockstep[1]].msgtype)
-        play_opts = PlayOptions(
-            rate=opts.rate, start_offset=opts.start_offset, clock_hz=opts.clock, loop=opts.loop,
-            wait_for=opts.wait_for_subscribers, wait_timeout=opts.wait_timeout, timing=opts.timing,
-            ahead_ns=parse_ahead(opts.publish_ahead), window_s=opts.reorder_window, lockstep=lockstep,
-            lockstep_timeout=opts.lockstep_timeout, start_paused=opts.start_paused, delay_s=opts.delay,
-            duration_s=opts.playback_duration, until_ns=until_ns, qos_overrides=overrides,
-            keyboard=not opts.disable_keyboard_controls)
-        remaps = parse_remaps(opts.remap)
+        topics, play_opts, remaps = _plan(opts)
     except NmrError as exc:
         print(f'error: {one_line(exc)}', file=sys.stderr)
         return 2
@@ -555,23 +579,23 @@ def main(args: Optional[List[str]] = None) -> int:
     import rclpy
     from rclpy.node import Node
 
-    from nmr_msgs_util.node_main import run
+    from nmr_msgs_util.node_main import closing_logger, run
 
     def body(node) -> None:
         count = play(node, opts.bag, topics, remaps, play_opts, rclpy.ok)
-        node.get_logger().info(f'played {count} messages from {opts.bag}')
+        closing_logger(node).info(f'played {count} messages from {opts.bag}')
 
     return run([argv[0]] + argv[cut:], lambda: Node('player'), body)
 
 
 def _load_yaml(path: str):
-    import yaml
+    from ruamel.yaml import YAML, YAMLError  # the suite's one YAML library
     try:
         with open(path) as handle:
-            return yaml.safe_load(handle)
+            return YAML(typ='safe').load(handle)
     except OSError as exc:
         raise NmrError(f'{path}: {exc.strerror}') from None
-    except yaml.YAMLError as exc:
+    except YAMLError as exc:
         raise NmrError(f'{path}: not YAML ({one_line(exc)})') from None
 
 

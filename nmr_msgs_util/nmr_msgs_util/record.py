@@ -32,7 +32,7 @@ from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
 from nmr_msgs_util.mcap_bag import DEFAULT_CHUNK_SIZE, STORAGE_PRESETS, MessageCache, SplitBagWriter
-from nmr_msgs_util.node_main import run_node
+from nmr_msgs_util.node_main import closing_logger, run_node
 
 HIDDEN = ('/rosout', '/parameter_events')
 
@@ -123,7 +123,7 @@ class Recorder(Node):
         finally:
             signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
         total = sum(self._writer.counts.values())
-        self.get_logger().info(f'bag closed: {total} messages in {self._writer.path} '
+        closing_logger(self).info(f'bag closed: {total} messages in {self._writer.path} '
                                f'({len(self._writer.files)} file(s))')
 
 

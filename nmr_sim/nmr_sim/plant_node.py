@@ -216,7 +216,8 @@ class PlantNode(Node):
             self.destroy_subscription(self._cmd_sub)
             self._cmd_sub = self.create_subscription(msg_type, 'cmd_vel', self._on_cmd, 10)
             self._cmd_types.set_endpoint(self._cmd_sub, msg_type)
-            self.get_logger().info(f'cmd_vel: now subscribed as {wanted}, the type its publishers use')
+            why = 'the type its publishers use' if types[wanted] else 'its configured type (no publishers left)'
+            self.get_logger().info(f'cmd_vel: now subscribed as {wanted}, {why}')
 
     def _check_clock_owner(self) -> None:
         topic = self._clock_pub.topic_name
