@@ -438,6 +438,9 @@ def play(node, bag: str, topics: Dict[str, TopicInfo], remaps: Dict[str, str], o
         if keyboard is not None:
             keyboard.close()
         executor.shutdown(timeout_sec=1.0)
+        # a process that exits while this thread is still inside rcl's wait aborted
+        # ("terminate called without an active exception", exit -6, 3 of 4 SIGINTs)
+        spinner.join(timeout=2.0)
 
 
 def _play_once(player: Player, control: PlaybackControl, gate: Optional[AnswerGate], bag: str,
