@@ -1,9 +1,14 @@
-"""Shared closed-loop helper for the law tests (no ROS).
+"""Shared closed-loop helper for the law tests (no ROS, no nmr_sim).
 
 ``simulate`` runs a law against an ideal velocity-controlled unicycle: the
 commanded (v, omega) is held over each step and the pose is integrated
-exactly (circular arc). Analytic / finely integrated references of the seed
-papers are provided as ``reference_fn(t) -> ReferenceSample`` factories.
+exactly (circular arc). The loop is the suite's one closed loop
+(``nmr_msgs_util.closed_loop.run_steps``, also behind ``nmr_sim.core_loop``
+and the batch simulator); only the plant is this file's. The law tests keep
+their own plant and references, not nmr_sim's, so that they depend on
+nmr_msgs_util only: nmr_sim depends on nmr_controllers, and a test dependency
+back would close a cycle. Analytic / finely integrated references of the
+seed papers are provided as ``reference_fn(t) -> ReferenceSample`` factories.
 """
 from __future__ import annotations
 
@@ -13,6 +18,7 @@ from typing import Callable, Dict, List, Optional
 
 import numpy as np
 
+from nmr_msgs_util.closed_loop import run_steps
 from nmr_msgs_util.geometry import robot_frame_error, unicycle_step_scalar as unicycle_step
 from nmr_msgs_util.types import ReferenceSample, RobotState
 
@@ -53,36 +59,43 @@ def simulate(law, reference_fn: Callable[[float], ReferenceSample], initial_pose
     """
     rng = np.random.default_rng(seed)
     steps = int(round(duration / dt))
-    x, y, yaw = initial_pose
-    v_meas = omega_meas = 0.0
+    pose = list(initial_pose)                 # true (x, y, yaw) of the unicycle
+    executed = [0.0, 0.0]                     # (v, omega) it executed in the last step
     out = {k: np.empty(steps + 1) for k in ('t', 'x', 'y', 'yaw', 'v', 'omega',
                                             'along', 'lateral', 'heading')}
     diagnostics = []
-    law.reset()
-    for i in range(steps + 1):
-        t = i * dt
-        mx, my, myaw = x, y, yaw
+    references = {}
+
+    def measure() -> RobotState:
+        mx, my, myaw = pose
         if pose_noise is not None:
             mx += rng.normal(0.0, pose_noise[0])
             my += rng.normal(0.0, pose_noise[0])
             myaw += rng.normal(0.0, pose_noise[1])
         if law.measurement == 'pose':
-            state = RobotState(mx, my, myaw)
-        else:
-            state = RobotState(mx, my, myaw, v_meas, omega_meas)
-        reference = reference_fn(t)
-        output = law.compute(t, state, reference)
+            return RobotState(mx, my, myaw)
+        return RobotState(mx, my, myaw, *executed)
+
+    def reference_at(i: int) -> ReferenceSample:
+        references[i] = reference_fn(i * dt)
+        return references[i]
+
+    def actuate(i: int, output) -> None:
+        x, y, yaw = pose
         # the true (noise-free) error for evaluation
-        true_error = robot_frame_error(RobotState(x, y, yaw), reference)
-        for k, val in (('t', t), ('x', x), ('y', y), ('yaw', yaw), ('v', output.command.v),
+        true_error = robot_frame_error(RobotState(x, y, yaw), references.pop(i))
+        for k, val in (('t', i * dt), ('x', x), ('y', y), ('yaw', yaw), ('v', output.command.v),
                        ('omega', output.command.omega), ('along', true_error.along_track),
                        ('lateral', true_error.lateral), ('heading', true_error.heading)):
             out[k][i] = val
         diagnostics.append(dict(output.diagnostics))
-        v_meas, omega_meas = output.command.v, output.command.omega
-        if not (math.isfinite(v_meas) and math.isfinite(omega_meas)):
-            raise FloatingPointError(f'non-finite command at t={t}')
-        x, y, yaw = unicycle_step(x, y, yaw, v_meas, omega_meas, dt)
+        executed[:] = output.command.v, output.command.omega
+        if not (math.isfinite(executed[0]) and math.isfinite(executed[1])):
+            raise FloatingPointError(f'non-finite command at t={i * dt}')
+        pose[:] = unicycle_step(x, y, yaw, *executed, dt)
+
+    # one command more than steps: the record keeps the law's output at the last pose too
+    run_steps(law, steps + 1, dt, measure, reference_at, lambda i: None, actuate)
     return Run(diagnostics=diagnostics, **out)
 
 

@@ -2,8 +2,9 @@
 
 Exactly what the lockstep node chain computes, without DDS: at t_k = k dt
 the law sees the plant's measurement and the reference of t_k, and the
-plant integrates its command over [t_k, t_k + dt]. Used by tests, the paper
-scenarios and benchmarks; the vectorised many-robot version is separate.
+plant integrates its command over [t_k, t_k + dt] (the one step order,
+``nmr_msgs_util.closed_loop.run_steps``, shared with the batch simulator
+``nmr_sim.batch.loop``). Used by tests, the paper scenarios and benchmarks.
 """
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nmr_msgs_util.closed_loop import run_steps
 from nmr_msgs_util.geometry import robot_frame_error
 from nmr_msgs_util.types import ReferenceSample, RobotState
 from nmr_sim.plant import DiffDrivePlant
@@ -71,15 +73,16 @@ def run_closed_loop(law, plant: DiffDrivePlant, reference: Reference, duration: 
     ref = reference.sample(t)
     truth = np.empty((n + 1, 5))
     commands = np.empty((n, 2))
-    law.reset()
-    for k in range(n + 1):
+
+    def observe(k: int) -> None:
         s = plant.state
         truth[k] = (s.x, s.y, s.yaw, s.v, s.omega)
-        if k == n:
-            break
-        out = law.compute(float(t[k]), _measurement(plant, source), ref.at(k))
+
+    def actuate(k: int, out) -> None:
         commands[k] = (out.command.v, out.command.omega)
         plant.step(out.command, dt)
+
+    run_steps(law, n, dt, lambda: _measurement(plant, source), ref.at, observe, actuate)
     error = robot_frame_error(RobotState(truth[:, 0], truth[:, 1], truth[:, 2]), ref)
     return CoreRun(t, truth[:, 0], truth[:, 1], truth[:, 2], truth[:, 3], truth[:, 4], ref,
                    commands[:, 0], commands[:, 1], error.along_track, error.lateral, error.heading)

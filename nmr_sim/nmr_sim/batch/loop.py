@@ -1,10 +1,11 @@
 """The closed loop of N robots over T steps: one numpy call chain per step.
 
-Exactly ``nmr_sim.core_loop.run_closed_loop`` for every robot at once: at
-t_k = k dt each law sees its plant's odometry (pose and yaw rate; the pose
-sensor for a law whose ``measurement`` is 'pose') and the reference of t_k;
-each plant integrates its command over [t_k, t_k + dt]. ``run_batch`` keeps
-every step, ``summarise_batch`` only the per-robot figures.
+Exactly ``nmr_sim.core_loop.run_closed_loop`` for every robot at once, on the
+same step order (``nmr_msgs_util.closed_loop.run_steps``): at t_k = k dt each
+law sees its plant's odometry (pose and yaw rate; the pose sensor for a law
+whose ``measurement`` is 'pose') and the reference of t_k; each plant
+integrates its command over [t_k, t_k + dt]. ``run_batch`` keeps every step,
+``summarise_batch`` only the per-robot figures.
 The reference is one ``Reference`` (all robots on the same path) or a
 ``ReferenceSample`` whose fields have shape (T+1,) or (T+1, N) (one path per
 robot, e.g. a sweep over v_ref).
@@ -16,6 +17,7 @@ from typing import Callable, Dict, Optional
 
 import numpy as np
 
+from nmr_msgs_util.closed_loop import run_steps
 from nmr_msgs_util.types import ReferenceSample
 from nmr_sim.reference import Reference
 
@@ -66,7 +68,8 @@ class BatchRun:
 
 
 class _Loop:
-    """The shared closed loop: reference arrays (with cos/sin of yaw), then one step per call."""
+    """The batch side of ``run_steps``: reference arrays (with cos/sin of yaw), the
+    measurement, the reference step and the plant step of every robot."""
 
     def __init__(self, law, plant: BatchPlant, reference, duration: float, dt: float):
         n = int(round(duration / dt))
@@ -87,16 +90,23 @@ class _Loop:
         self.rx, self.ry, self.ryaw, self.rv, self.rw, self.rv_dot = fields
         self.rcos, self.rsin = np.cos(self.ryaw), np.sin(self.ryaw)
         self.law, self.plant = law, plant
-        law.reset()
-        self._measure = plant.measure_pose if getattr(law, 'measurement', 'odom') == 'pose' else plant.odometry
+        self.measure = plant.measure_pose if getattr(law, 'measurement', 'odom') == 'pose' else plant.odometry
 
-    def step(self, k: int):
-        """Command of step k from the law, then the plant over [t_k, t_k + dt]; returns it."""
-        v_d, omega_d = self.law.compute(float(self.t[k]), self._measure(), ReferenceStep(
-            self.rx[k], self.ry[k], self.ryaw[k], self.rcos[k], self.rsin[k], self.rv[k], self.rw[k],
-            self.rv_dot[k]))
-        self.plant.step(v_d, omega_d, self.dt)
-        return v_d, omega_d
+    def reference_at(self, k: int) -> ReferenceStep:
+        return ReferenceStep(self.rx[k], self.ry[k], self.ryaw[k], self.rcos[k], self.rsin[k], self.rv[k],
+                             self.rw[k], self.rv_dot[k])
+
+    def run(self, observe: Callable[[int], None], record: Optional[Callable[[int, np.ndarray, np.ndarray], None]]):
+        """``run_steps`` over the batch; ``record(k, v_d, omega_d)`` sees each step's commands."""
+        dt, plant = self.dt, self.plant
+
+        def actuate(k: int, command) -> None:
+            v_d, omega_d = command
+            plant.step(v_d, omega_d, dt)
+            if record is not None:
+                record(k, v_d, omega_d)
+
+        run_steps(self.law, self.n, dt, self.measure, self.reference_at, observe, actuate)
 
     def truth_position_error(self, k: int):
         """(along-track, lateral) error of the ground truth at step k (robot frame), every robot."""
@@ -117,13 +127,17 @@ def run_batch(law, plant: BatchPlant, reference, duration: float, dt: float = 0.
     xs, ys, yaws = np.empty((n + 1, N)), np.empty((n + 1, N)), np.empty((n + 1, N))
     cos_yaw, sin_yaw = np.empty((n + 1, N)), np.empty((n + 1, N))   # the plant's, for the errors
     cv, cw = np.empty((n, N)), np.empty((n, N))
-    for k in range(n + 1):
+
+    def observe(k: int) -> None:
         xs[k], ys[k], yaws[k] = plant.x, plant.y, plant.yaw
         cos_yaw[k], sin_yaw[k] = plant.heading_trig()
         if progress is not None and (k % 100 == 0 or k == n):
             progress(k, n)
-        if k < n:
-            cv[k], cw[k] = loop.step(k)
+
+    def record(k: int, v_d, omega_d) -> None:
+        cv[k], cw[k] = v_d, omega_d
+
+    loop.run(observe, record)
     col = (lambda a: a if a.ndim == 2 else a[:, None])
     e = frame_error(xs, ys, yaws, col(loop.rx), col(loop.ry), col(loop.ryaw), cos_yaw, sin_yaw,
                     col(loop.rcos), col(loop.rsin))
@@ -142,26 +156,25 @@ def summarise_batch(law, plant: BatchPlant, reference, duration: float, dt: floa
     last_from = steady_from if window is None else t[-1] - window
     peak, square, below = np.zeros(N), np.zeros(N), np.zeros(N)
     along, lateral, position = np.zeros(N), np.zeros(N), np.zeros(N)
-    steady_steps = last_steps = 0
-    for k in range(n + 1):
-        along_k, lateral_k = loop.truth_position_error(k)
-        error = np.sqrt(along_k ** 2 + lateral_k ** 2)
-        below += error < CENTIMETRE
-        if t[k] >= steady_from:
-            np.maximum(peak, error, out=peak)
-            square += error * error
-            steady_steps += 1
-        if t[k] >= last_from:
-            along += along_k
-            lateral += lateral_k
-            position += error
-            last_steps += 1
-        if progress is not None and (k % 100 == 0 or k == n):
-            progress(k, n)
-        if k < n:
-            loop.step(k)
+    steady_steps, last_steps = int(np.count_nonzero(t >= steady_from)), int(np.count_nonzero(t >= last_from))
     if steady_steps == 0 or last_steps == 0:
         raise ValueError(f'settle_time {settle_time} s / window {window} s leave no step of a {duration} s run')
+
+    def observe(k: int) -> None:
+        along_k, lateral_k = loop.truth_position_error(k)
+        error = np.sqrt(along_k ** 2 + lateral_k ** 2)
+        np.add(below, error < CENTIMETRE, out=below)
+        if t[k] >= steady_from:
+            np.maximum(peak, error, out=peak)
+            np.add(square, error * error, out=square)
+        if t[k] >= last_from:
+            np.add(along, along_k, out=along)
+            np.add(lateral, lateral_k, out=lateral)
+            np.add(position, error, out=position)
+        if progress is not None and (k % 100 == 0 or k == n):
+            progress(k, n)
+
+    loop.run(observe, None)
     return {
         'max_error_m': peak,
         'rms_error_m': np.sqrt(square / steady_steps),
