@@ -13,55 +13,47 @@ import math
 import numpy as np
 
 
-class _Scalar:
-    cos = staticmethod(math.cos)
-    sin = staticmethod(math.sin)
-    exp = staticmethod(math.exp)
-    expm1 = staticmethod(math.expm1)
-    sqrt = staticmethod(math.sqrt)
-    maximum = staticmethod(max)
-    atan = staticmethod(math.atan)
-    copysign = staticmethod(math.copysign)
-
-    @staticmethod
-    def sign(value: float) -> float:
-        return 1.0 if value > 0.0 else (-1.0 if value < 0.0 else 0.0)
-
-    @staticmethod
-    def sat(value: float) -> float:
-        return max(-1.0, min(1.0, value))
-
-    @staticmethod
-    def select(condition, if_true, if_false):
-        return if_true if condition else if_false
-
-    @staticmethod
-    def clip(value: float, limit: float) -> float:
-        return max(-limit, min(limit, value))
+#: the functions math and numpy both name alike
+_COMMON = ('cos', 'sin', 'exp', 'expm1', 'sqrt', 'copysign')
 
 
-class _Array:
-    cos = staticmethod(np.cos)
-    sin = staticmethod(np.sin)
-    exp = staticmethod(np.exp)
-    expm1 = staticmethod(np.expm1)
-    sqrt = staticmethod(np.sqrt)
-    maximum = staticmethod(np.maximum)
-    atan = staticmethod(np.arctan)
-    copysign = staticmethod(np.copysign)
-    sign = staticmethod(np.sign)
-    select = staticmethod(np.where)
+def _namespace(name: str, module, **own):
+    """A class of static functions: ``module``'s for the common names, ``own`` for the rest."""
+    functions = {common: getattr(module, common) for common in _COMMON}
+    functions.update(own)
+    return type(name, (), {key: staticmethod(f) for key, f in functions.items()})
 
-    @staticmethod
-    def sat(value):
-        return np.minimum(np.maximum(value, -1.0), 1.0)   # np.clip costs 3x more on small arrays
 
-    @staticmethod
-    def clip(value, limit):
-        """value clipped to [-limit, limit] (limit >= 0)."""
-        return np.minimum(np.maximum(value, -limit), limit)
+def _sign(value: float) -> float:
+    return 1.0 if value > 0.0 else (-1.0 if value < 0.0 else 0.0)
+
+
+def _sat(value: float) -> float:
+    return max(-1.0, min(1.0, value))
+
+
+def _select(condition, if_true, if_false):
+    return if_true if condition else if_false
+
+
+def _clip(value: float, limit: float) -> float:
+    return max(-limit, min(limit, value))
+
+
+def _array_sat(value):
+    return np.minimum(np.maximum(value, -1.0), 1.0)   # np.clip costs 3x more on small arrays
+
+
+def _array_clip(value, limit):
+    """value clipped to [-limit, limit] (limit >= 0)."""
+    return np.minimum(np.maximum(value, -limit), limit)
+
+
+_Scalar = _namespace('Scalar', math, maximum=max, atan=math.atan, sign=_sign, sat=_sat, select=_select, clip=_clip)
+_Array = _namespace('Array', np, maximum=np.maximum, atan=np.arctan, sign=np.sign, select=np.where, sat=_array_sat,
+                    clip=_array_clip)
 
 
 def elementwise(*values):
-    """``_Scalar`` if every value is a plain float/int, else ``_Array``."""
+    """``math`` functions if every value is a plain float/int, else numpy's."""
     return _Scalar if all(isinstance(v, (float, int)) for v in values) else _Array

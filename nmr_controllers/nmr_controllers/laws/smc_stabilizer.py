@@ -77,7 +77,7 @@ import math
 from dataclasses import dataclass
 
 from nmr_controllers.interface import MemorylessLaw
-from nmr_controllers.laws.elementwise import _Scalar
+from nmr_controllers.laws.elementwise import elementwise
 from nmr_msgs_util.gains import choice, gain, validate
 from nmr_msgs_util.geometry import robot_frame_error, wrap_angle
 from nmr_msgs_util.types import ControllerOutput, ReferenceSample, RobotState, VelocityCommand
@@ -132,7 +132,7 @@ class SmcStabilizer(MemorylessLaw):
             beta = math.copysign(1.0, x0) if abs(x0) > eps else x0
             u0 = -g.k_0 * beta
             sigma = g.k_1 * x1 + g.k_2 * x2
-            u1 = (-g.k_1 * u0 * x2 - g.a * _Scalar.sat(sigma / eps)) / g.k_2
+            u1 = (-g.k_1 * u0 * x2 - g.a * elementwise(sigma).sat(sigma / eps)) / g.k_2
             v, omega = u1, u0
             diagnostics['sigma'] = sigma
         else:
