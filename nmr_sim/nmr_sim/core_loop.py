@@ -9,6 +9,7 @@ plant integrates its command over [t_k, t_k + dt] (the one step order,
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Dict, Optional
 
 import numpy as np
 
@@ -19,34 +20,56 @@ from nmr_sim.plant import DiffDrivePlant
 from nmr_sim.reference import Reference
 
 
+CENTIMETRE = 0.01
+
+
 @dataclass(frozen=True)
-class CoreRun:
-    """Arrays over the steps k = 0..n (commands: k = 0..n-1); SI units.
+class LoopRun:
+    """A closed-loop run: arrays over the steps k = 0..n (commands: k = 0..n-1), SI units;
+    shape (n+1,) for one robot (``run_closed_loop``), (n+1, N) for N (``run_batch``).
 
     ``along_track``, ``lateral``, ``heading``: ground truth against the
-    reference in the robot frame (p - p_ref).
+    reference in the robot frame (p - p_ref). ``v``, ``omega`` (true body
+    velocities) and ``reference`` (the sampled reference): one robot only
+    (``None`` from a batch).
     """
 
     t: np.ndarray
     x: np.ndarray
     y: np.ndarray
     yaw: np.ndarray
-    v: np.ndarray
-    omega: np.ndarray
-    reference: ReferenceSample
     command_v: np.ndarray
     command_omega: np.ndarray
     along_track: np.ndarray
     lateral: np.ndarray
     heading: np.ndarray
+    v: Optional[np.ndarray] = None
+    omega: Optional[np.ndarray] = None
+    reference: Optional[ReferenceSample] = None
 
     @property
     def position_error(self) -> np.ndarray:
-        return np.hypot(self.along_track, self.lateral)
+        return np.sqrt(self.along_track ** 2 + self.lateral ** 2)   # np.hypot is 3x slower
 
     def after(self, t0: float) -> np.ndarray:
         """Mask of the steps at or after t0 (s)."""
         return self.t >= t0
+
+    def summary(self, settle_time: float = 0.0, window: float | None = None) -> Dict[str, np.ndarray]:
+        """Per-robot figures (shape (N,) for a batch): max/RMS position error after
+        ``settle_time``, share of all steps below 1 cm, and the mean along-track,
+        lateral and position error over the last ``window`` s (default: after settle_time)."""
+        e = self.position_error
+        steady = self.t >= self.t[0] + settle_time
+        last = steady if window is None else self.t >= self.t[-1] - window
+        return {
+            'max_error_m': e[steady].max(axis=0),
+            'rms_error_m': np.sqrt(np.mean(e[steady] ** 2, axis=0)),
+            'share_below_1cm': np.mean(e < CENTIMETRE, axis=0),
+            'steady_along_track_m': self.along_track[last].mean(axis=0),
+            'steady_lateral_m': self.lateral[last].mean(axis=0),
+            'steady_position_error_m': e[last].mean(axis=0),
+        }
 
 
 def _measurement(plant: DiffDrivePlant, source: str) -> RobotState:
@@ -59,7 +82,7 @@ def _measurement(plant: DiffDrivePlant, source: str) -> RobotState:
 
 
 def run_closed_loop(law, plant: DiffDrivePlant, reference: Reference, duration: float,
-                    dt: float = 0.01, measurement: str | None = None) -> CoreRun:
+                    dt: float = 0.01, measurement: str | None = None) -> LoopRun:
     """Run ``law`` against ``plant`` on ``reference`` for ``duration`` s.
 
     ``measurement``: 'odom' (wheel odometry), 'truth' or 'pose' (noisy pose
@@ -84,5 +107,5 @@ def run_closed_loop(law, plant: DiffDrivePlant, reference: Reference, duration: 
 
     run_steps(law, n, dt, lambda: _measurement(plant, source), ref.at, observe, actuate)
     error = robot_frame_error(RobotState(truth[:, 0], truth[:, 1], truth[:, 2]), ref)
-    return CoreRun(t, truth[:, 0], truth[:, 1], truth[:, 2], truth[:, 3], truth[:, 4], ref,
-                   commands[:, 0], commands[:, 1], error.along_track, error.lateral, error.heading)
+    return LoopRun(t, truth[:, 0], truth[:, 1], truth[:, 2], commands[:, 0], commands[:, 1],
+                   error.along_track, error.lateral, error.heading, truth[:, 3], truth[:, 4], ref)

@@ -7,11 +7,11 @@ arrays, sharing the laws' own math), ``run_batch`` / ``summarise_batch`` (the cl
 """
 from nmr_controllers.law_table import batch_law, batch_names
 
-from .loop import BatchRun, run_batch, summarise_batch
+from .loop import run_batch, summarise_batch
 from .montecarlo import PERTURBATIONS, monte_carlo
 from .plant import BatchPlant, stack_params
 
 BATCH_LAWS = batch_names()   # the laws with a batch form, in law-table order
 
-__all__ = ['BatchPlant', 'stack_params', 'batch_law', 'BATCH_LAWS', 'run_batch', 'summarise_batch', 'BatchRun',
+__all__ = ['BatchPlant', 'stack_params', 'batch_law', 'BATCH_LAWS', 'run_batch', 'summarise_batch',
            'monte_carlo', 'PERTURBATIONS']

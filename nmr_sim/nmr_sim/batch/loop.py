@@ -12,59 +12,18 @@ robot, e.g. a sweep over v_ref).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Callable, Dict, Optional
 
 import numpy as np
 
 from nmr_msgs_util.closed_loop import run_steps
 from nmr_msgs_util.types import ReferenceSample
+from nmr_sim.core_loop import CENTIMETRE, LoopRun
 from nmr_sim.reference import Reference
 
 from nmr_controllers.batch import ReferenceStep, frame_error, to_robot_frame
 
 from .plant import BatchPlant
-
-CENTIMETRE = 0.01
-
-
-@dataclass(frozen=True)
-class BatchRun:
-    """Arrays over steps k = 0..T and robots (shape (T+1, N); commands (T, N)); SI units.
-
-    ``along_track``, ``lateral``, ``heading``: ground truth against the
-    reference, robot frame (p - p_ref).
-    """
-
-    t: np.ndarray
-    x: np.ndarray
-    y: np.ndarray
-    yaw: np.ndarray
-    command_v: np.ndarray
-    command_omega: np.ndarray
-    along_track: np.ndarray
-    lateral: np.ndarray
-    heading: np.ndarray
-
-    @property
-    def position_error(self) -> np.ndarray:
-        return np.sqrt(self.along_track ** 2 + self.lateral ** 2)   # np.hypot is 3x slower
-
-    def summary(self, settle_time: float = 0.0, window: float | None = None) -> Dict[str, np.ndarray]:
-        """Per-robot (N,) figures: max/RMS position error after ``settle_time``,
-        share of all steps below 1 cm, and the mean along-track, lateral and
-        position error over the last ``window`` s (default: after settle_time)."""
-        e = self.position_error
-        steady = self.t >= self.t[0] + settle_time
-        last = steady if window is None else self.t >= self.t[-1] - window
-        return {
-            'max_error_m': e[steady].max(axis=0),
-            'rms_error_m': np.sqrt(np.mean(e[steady] ** 2, axis=0)),
-            'share_below_1cm': np.mean(e < CENTIMETRE, axis=0),
-            'steady_along_track_m': self.along_track[last].mean(axis=0),
-            'steady_lateral_m': self.lateral[last].mean(axis=0),
-            'steady_position_error_m': e[last].mean(axis=0),
-        }
 
 
 class _Loop:
@@ -116,7 +75,7 @@ class _Loop:
 
 
 def run_batch(law, plant: BatchPlant, reference, duration: float, dt: float = 0.01,
-              progress: Optional[Callable[[int, int], None]] = None) -> BatchRun:
+              progress: Optional[Callable[[int, int], None]] = None) -> LoopRun:
     """Run ``law`` (a ``batch_law``) against ``plant`` for ``duration`` s in steps of ``dt``,
     keeping every step (memory: 9 (T+1, N) float arrays; ``summarise_batch`` keeps none).
 
@@ -141,7 +100,7 @@ def run_batch(law, plant: BatchPlant, reference, duration: float, dt: float = 0.
     col = (lambda a: a if a.ndim == 2 else a[:, None])
     e = frame_error(xs, ys, yaws, col(loop.rx), col(loop.ry), col(loop.ryaw), cos_yaw, sin_yaw,
                     col(loop.rcos), col(loop.rsin))
-    return BatchRun(loop.t, xs, ys, yaws, cv, cw, e.along_track, e.lateral, e.heading)
+    return LoopRun(loop.t, xs, ys, yaws, cv, cw, e.along_track, e.lateral, e.heading)
 
 
 def summarise_batch(law, plant: BatchPlant, reference, duration: float, dt: float = 0.01,
