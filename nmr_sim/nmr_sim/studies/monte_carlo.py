@@ -18,6 +18,7 @@ import sys
 from pathlib import Path
 from typing import Dict, Optional, Sequence
 
+from nmr_msgs_util.plots import pyplot, save
 from nmr_sim.batch.montecarlo import CONTROLLERS, INITIAL_ERROR, PERTURBATIONS, monte_carlo
 from nmr_sim.studies.cli import OneLineErrorParser, add_batch_arguments, progress_bar
 
@@ -40,23 +41,15 @@ def table(result: Dict[str, object]) -> str:
 
 
 def plot_cdf(result: Dict[str, object], path: Path) -> Path:
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
     import numpy as np
-    fig, ax = plt.subplots(figsize=(7, 4.2))
+    fig, ax = pyplot().subplots(figsize=(7, 4.2))
     for name, d in result['controllers'].items():
         values = np.sort(np.asarray(d['per_run']['max_error_m'])) * 1000.0
         ax.step(values, np.arange(1, len(values) + 1) / len(values), where='post', label=name)
     ax.set_xlabel(f'max position error after {result["settle_time_s"]:g} s [mm]')
     ax.set_ylabel('share of runs')
     ax.set_title(f'{result["runs"]} randomised {result["preset"]} plants, {result["reference"]} path')
-    ax.grid(True, alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save(fig, [ax], path, legend_fontsize=None)
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

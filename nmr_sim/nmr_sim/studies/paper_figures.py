@@ -6,15 +6,9 @@ from typing import Dict
 
 import numpy as np
 
+from nmr_msgs_util.plots import pyplot, save
 from nmr_msgs_util.series import RunSeries, tracking_errors
 from nmr_sim.studies.paper_cases import Case, Figure
-
-
-def _pyplot():
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-    return plt
 
 
 def _errors(ax_column, run: RunSeries, case: Case, label: str) -> None:
@@ -27,7 +21,7 @@ def _errors(ax_column, run: RunSeries, case: Case, label: str) -> None:
 
 def draw(figure: Figure, cases: Dict[str, Case], runs: Dict[str, RunSeries], out_dir: Path) -> Path:
     """The figure's PNG; its first case is drawn last, i.e. on top."""
-    plt = _pyplot()
+    plt = pyplot()
     kind = figure.kind
     figure = Figure(figure.key, figure.paper, figure.caption, kind, list(reversed(figure.cases)))
     if kind == 'errors':
@@ -36,7 +30,6 @@ def draw(figure: Figure, cases: Dict[str, Case], runs: Dict[str, RunSeries], out
             _errors(axes, runs[key], cases[key], cases[key].label)
         for ax, name in zip(axes, ('dx^v [m]', 'dy^v [m]', 'dz^v [rad]')):
             ax.set_ylabel(name)
-            ax.grid(True, alpha=0.3)
         axes[-1].set_xlabel('t [s]')
     elif kind == 'xy':
         fig, ax = plt.subplots(figsize=(6.5, 6))
@@ -49,7 +42,6 @@ def draw(figure: Figure, cases: Dict[str, Case], runs: Dict[str, RunSeries], out
             ax.plot(truth.x, truth.y, lw=1.2, label=cases[key].label)
         ax.set(xlabel='x [m]', ylabel='y [m]')
         ax.set_aspect('equal', 'datalim')
-        ax.grid(True, alpha=0.3)
         axes = [ax]
     elif kind == 'abs_error':
         fig, ax = plt.subplots(figsize=(8, 4))
@@ -58,7 +50,6 @@ def draw(figure: Figure, cases: Dict[str, Case], runs: Dict[str, RunSeries], out
             ax.plot(t, 1000 * np.hypot(e.along_track, e.lateral), lw=1.2, label=cases[key].label)
         ax.axhline(10.0, color='k', ls=':', lw=1, label='1 cm')
         ax.set(xlabel='t [s]', ylabel='|(dx, dy)| [mm]')
-        ax.grid(True, alpha=0.3)
         axes = [ax]
     elif kind == 'inputs':
         fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
@@ -68,8 +59,6 @@ def draw(figure: Figure, cases: Dict[str, Case], runs: Dict[str, RunSeries], out
             axes[1].plot(cmd.t, cmd.omega, lw=1)
         axes[0].set_ylabel('v [m/s]')
         axes[1].set(ylabel='omega [rad/s]', xlabel='t [s]')
-        for ax in axes:
-            ax.grid(True, alpha=0.3)
     elif kind == 'states':
         fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
         for key in figure.cases:
@@ -78,14 +67,9 @@ def draw(figure: Figure, cases: Dict[str, Case], runs: Dict[str, RunSeries], out
                 ax.plot(truth.t, series, lw=1.2, label=cases[key].label)
         for ax, name in zip(axes, ('x [m]', 'y [m]', 'yaw [rad]')):
             ax.set_ylabel(name)
-            ax.grid(True, alpha=0.3)
         axes[-1].set_xlabel('t [s]')
     else:
         raise ValueError(f'unknown figure kind {kind!r}')
-    axes[0].legend(fontsize=8, loc='best')
     axes[0].set_title(f'{figure.paper}, {figure.caption}', fontsize=10)
     out_dir.mkdir(parents=True, exist_ok=True)
-    path = out_dir / f'{figure.key}.png'
-    fig.savefig(path, dpi=100, bbox_inches='tight')
-    plt.close(fig)
-    return path
+    return save(fig, axes, out_dir / f'{figure.key}.png', dpi=100)

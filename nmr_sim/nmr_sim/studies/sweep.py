@@ -36,6 +36,7 @@ import numpy as np
 
 from nmr_controllers.interface import law_class
 from nmr_controllers.law_table import SWEEP_DEFAULT
+from nmr_msgs_util.plots import pyplot, save
 from nmr_msgs_util.types import ReferenceSample
 from nmr_sim.batch import BATCH_LAWS, BatchPlant, batch_law, summarise_batch
 from nmr_sim.batch.plant import NUMERIC as PLANT_FIELDS
@@ -217,13 +218,9 @@ def write_outputs(result: Dict[str, object], out: Path, plots: bool) -> List[Pat
 
 
 def plot_sweep(result: Dict[str, object], out: Path) -> Path:
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-
     axes = list(result['config']['axes'])
     first, others = axes[0], axes[1:]
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
+    fig, (top, bottom) = pyplot().subplots(2, 1, figsize=(7, 7), sharex=True)
     groups: Dict[tuple, list] = {}
     for row in result['rows']:
         groups.setdefault((row['controller'],) + tuple(row[k] for k in others), []).append(row)
@@ -240,14 +237,7 @@ def plot_sweep(result: Dict[str, object], out: Path) -> Path:
     c = result['config']
     top.set_title(f'{c["trajectory"]}' + (f' r = {c["radius_m"]:g} m' if c['trajectory'] == 'circle' else '')
                   + f', plant {c["preset"]}, last {c["window_s"]:.0f} s of {c["duration_s"]:.0f} s')
-    for a in (top, bottom):
-        a.grid(True, alpha=0.3)
-    top.legend(fontsize=7)
-    fig.tight_layout()
-    path = out / f'steady_state_vs_{first}.png'
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save(fig, [top, bottom], out / f'steady_state_vs_{first}.png', legend_fontsize=7)
 
 
 def _key_values(items: Sequence[str], what: str) -> Dict[str, object]:
