@@ -20,6 +20,7 @@ import numpy as np
 
 from nmr_msgs_util.closed_loop import run_steps
 from nmr_msgs_util.geometry import robot_frame_error, unicycle_step_scalar as unicycle_step
+from nmr_msgs_util.metrics import total_variation_rate
 from nmr_msgs_util.types import ReferenceSample, RobotState
 
 
@@ -44,9 +45,8 @@ class Run:
 
     def total_variation_per_second(self, start_time=0.0):
         mask = self.t >= start_time
-        span = self.t[mask][-1] - self.t[mask][0]
-        return (np.sum(np.abs(np.diff(self.v[mask]))) / span,
-                np.sum(np.abs(np.diff(self.omega[mask]))) / span)
+        return (total_variation_rate(self.t[mask], self.v[mask]),
+                total_variation_rate(self.t[mask], self.omega[mask]))
 
 
 def simulate(law, reference_fn: Callable[[float], ReferenceSample], initial_pose, duration,

@@ -23,10 +23,15 @@ from nmr_msgs_util.series import RunSeries, tracking_errors
 CENTIMETRE = 0.01
 
 
-def _total_variation_rate(t: np.ndarray, u: np.ndarray) -> float:
-    """sum |du| per second of run: the chatter measure."""
+def total_variation(*signals: np.ndarray) -> float:
+    """sum |du| over the samples of every signal (their units summed, e.g. m/s + rad/s)."""
+    return float(sum(np.abs(np.diff(u)).sum() for u in signals))
+
+
+def total_variation_rate(t: np.ndarray, *signals: np.ndarray) -> float:
+    """``total_variation`` per second of run (t in s): the chatter measure; 0 for a run of no duration."""
     span = t[-1] - t[0] if len(t) > 1 else 0.0
-    return float(np.abs(np.diff(u)).sum() / span) if span > 0 else 0.0
+    return total_variation(*signals) / span if span > 0 else 0.0
 
 
 def settling_time(t: np.ndarray, error: np.ndarray, threshold: float) -> Optional[float]:
@@ -78,10 +83,10 @@ def tracking_metrics(run: RunSeries, settle_time: float = 0.0, settling_threshol
         'settle_time_s': float(settle_time),
         'control_effort_v': float(np.sqrt(np.mean(cmd.v ** 2))),
         'control_effort_omega': float(np.sqrt(np.mean(cmd.omega ** 2))),
-        'total_variation_v_per_s': _total_variation_rate(cmd.t, cmd.v),
-        'total_variation_omega_per_s': _total_variation_rate(cmd.t, cmd.omega),
-        'total_variation_v': float(np.abs(np.diff(cmd.v)).sum()),
-        'total_variation_omega': float(np.abs(np.diff(cmd.omega)).sum()),
+        'total_variation_v_per_s': total_variation_rate(cmd.t, cmd.v),
+        'total_variation_omega_per_s': total_variation_rate(cmd.t, cmd.omega),
+        'total_variation_v': total_variation(cmd.v),
+        'total_variation_omega': total_variation(cmd.omega),
         'settling_threshold_m': float(settling_threshold),
         'settling_time_s': _relative(settling_time(t, position, settling_threshold), t[0]),
         'steady_window_s': float(steady_window),

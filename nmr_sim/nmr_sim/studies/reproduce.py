@@ -22,6 +22,7 @@ from typing import Callable, Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from nmr_msgs_util.errors import NmrError
+from nmr_msgs_util.metrics import total_variation_rate
 from nmr_msgs_util.series import RunSeries, load_run, tracking_errors
 from nmr_sim.studies.demo import fresh_bag_dir, run_scenario
 from nmr_sim.studies.process_runner import allocate_domain
@@ -52,12 +53,6 @@ def lateral_after_distance(run: RunSeries, distance: float) -> float:
                                                 * np.diff(t))])
     i = min(int(np.searchsorted(covered, distance)), len(t) - 1)
     return float(abs(e.lateral[i]) / abs(e.lateral[0]))
-
-
-def total_variation_per_s(run: RunSeries) -> float:
-    cmd = run.cmd_vel
-    span = cmd.t[-1] - cmd.t[0]
-    return float((np.abs(np.diff(cmd.v)).sum() + np.abs(np.diff(cmd.omega)).sum()) / span)
 
 
 @dataclass(frozen=True)
@@ -135,7 +130,8 @@ def _circle(r: Runs):
 
 
 def _hgo_chatter(r: Runs):
-    hgo, raw = total_variation_per_s(r['seed000_sine_hgo']), total_variation_per_s(r['seed000_sine_smc_noisy'])
+    hgo, raw = (total_variation_rate(r[key].cmd_vel.t, r[key].cmd_vel.v, r[key].cmd_vel.omega)
+                for key in ('seed000_sine_hgo', 'seed000_sine_smc_noisy'))
     return (f'total variation of (v, omega): HGO {hgo:.2f}/s vs SMC on the raw pose {raw:.2f}/s '
             f'({raw / hgo:.1f}x less)', HOLDS if hgo < raw else FAILS)
 
