@@ -28,7 +28,7 @@ from typing import Dict, Mapping, NamedTuple, Optional
 
 import numpy as np
 
-from nmr_msgs_util.geometry import wrap_angle
+from nmr_msgs_util.geometry import to_robot_frame, wrap_angle
 
 
 class ReferenceStep(NamedTuple):
@@ -55,14 +55,10 @@ class FrameError(NamedTuple):
     sin_heading: np.ndarray
 
 
-def to_robot_frame(dx, dy, cos_yaw, sin_yaw):
-    """(along-track, lateral) of a world-frame offset (dx, dy) seen from heading (cos, sin)."""
-    return cos_yaw * dx + sin_yaw * dy, cos_yaw * dy - sin_yaw * dx
-
-
 def frame_error(x, y, yaw, ref_x, ref_y, ref_yaw, cos_yaw=None, sin_yaw=None,
                 ref_cos=None, ref_sin=None) -> FrameError:
-    """Robot-frame error of arrays; cos/sin of yaw and ref_yaw are computed when not given."""
+    """``robot_frame_error`` of arrays with the cos/sin of the heading error (angle-difference
+    identities); cos/sin of yaw and ref_yaw are computed when not given."""
     if cos_yaw is None:
         cos_yaw, sin_yaw = np.cos(yaw), np.sin(yaw)
     if ref_cos is None:

@@ -164,9 +164,3 @@ def seed000_sine(duration=60.0):
                 0.002 * math.pi * math.cos(0.02 * math.pi * t))
     return integrated_reference(vel, duration)
 
-
-def pose_from_robot_frame_error(reference: ReferenceSample, along, lateral, heading):
-    """Robot pose whose p - p_ref in the robot frame is (along, lateral, heading)."""
-    yaw = reference.yaw + heading
-    c, s = math.cos(yaw), math.sin(yaw)
-    return (reference.x + c * along - s * lateral, reference.y + s * along + c * lateral, yaw)

@@ -4,10 +4,10 @@ import math
 import numpy as np
 import pytest
 
-from closed_loop import (constant_circle, pose_from_robot_frame_error, seed000_sine, seed001_ramp,
-                         simulate)
+from closed_loop import constant_circle, seed000_sine, seed001_ramp, simulate
 from nmr_controllers.interface import law_class
 from nmr_controllers.laws.kanayama import KanayamaGains, KanayamaTracker
+from nmr_msgs_util.geometry import pose_from_robot_frame_error
 from nmr_msgs_util.types import ReferenceSample, RobotState
 
 

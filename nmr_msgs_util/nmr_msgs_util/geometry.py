@@ -33,13 +33,30 @@ def robot_frame_error(state: RobotState, reference: ReferenceSample) -> Tracking
     """
     dx = np.asarray(state.x) - reference.x
     dy = np.asarray(state.y) - reference.y
-    c, s = np.cos(state.yaw), np.sin(state.yaw)
-    along = c * dx + s * dy
-    lateral = -s * dx + c * dy
+    along, lateral = to_robot_frame(dx, dy, np.cos(state.yaw), np.sin(state.yaw))
     heading = wrap_angle(np.asarray(state.yaw) - reference.yaw)
     if np.ndim(along) == 0:
         return TrackingError(float(along), float(lateral), float(heading))
     return TrackingError(along, lateral, heading)
+
+
+def to_robot_frame(dx, dy, cos_yaw, sin_yaw):
+    """(dx^v, dy^v): the world-frame offset (dx, dy) (m) seen from heading yaw, given as
+    (cos yaw, sin yaw), seed 001 eq. (2): dx^v = cos dx + sin dy, dy^v = cos dy - sin dx."""
+    return cos_yaw * dx + sin_yaw * dy, cos_yaw * dy - sin_yaw * dx
+
+
+def from_robot_frame(along, lateral, cos_yaw, sin_yaw):
+    """The inverse of ``to_robot_frame``: world-frame (dx, dy) (m) of a robot-frame offset."""
+    return cos_yaw * along - sin_yaw * lateral, sin_yaw * along + cos_yaw * lateral
+
+
+def pose_from_robot_frame_error(reference: ReferenceSample, along: float, lateral: float, heading: float):
+    """The robot pose (x, y, yaw) whose ``robot_frame_error`` against ``reference`` is
+    (along, lateral, heading) (m, m, rad): yaw = yaw_ref + heading, p = p_ref + R(yaw) (along, lateral)."""
+    yaw = reference.yaw + heading
+    dx, dy = from_robot_frame(along, lateral, math.cos(yaw), math.sin(yaw))
+    return reference.x + dx, reference.y + dy, yaw
 
 
 def unicycle_step(x, y, yaw, v, omega, h):

@@ -4,7 +4,8 @@ import math
 import numpy as np
 import pytest
 
-from nmr_msgs_util.geometry import advance_reference, robot_frame_error, wrap_angle
+from nmr_msgs_util.geometry import (advance_reference, from_robot_frame, pose_from_robot_frame_error, robot_frame_error,
+                                    to_robot_frame, wrap_angle)
 from nmr_msgs_util.types import ReferenceSample, RobotState
 
 
@@ -40,3 +41,12 @@ def test_advance_reference_is_exact_on_a_circle():
         angle = 0.5 * h
         assert (s.x, s.y) == pytest.approx((2 * math.cos(angle), 2 * math.sin(angle)), abs=1e-12)
         assert float(wrap_angle(s.yaw - (math.pi / 2 + angle))) == pytest.approx(0.0, abs=1e-12)
+
+
+def test_pose_from_robot_frame_error_inverts_robot_frame_error():
+    reference = ReferenceSample(1.0, -2.0, 2.5)
+    pose = pose_from_robot_frame_error(reference, 0.04, -0.08, -0.02)
+    e = robot_frame_error(RobotState(*pose), reference)
+    assert (e.along_track, e.lateral, e.heading) == pytest.approx((0.04, -0.08, -0.02), abs=1e-12)
+    c, s = math.cos(0.7), math.sin(0.7)
+    assert from_robot_frame(*to_robot_frame(0.3, -0.5, c, s), c, s) == pytest.approx((0.3, -0.5), abs=1e-12)

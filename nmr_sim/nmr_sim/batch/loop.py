@@ -17,11 +17,12 @@ from typing import Callable, Dict, Optional
 import numpy as np
 
 from nmr_msgs_util.closed_loop import run_steps
+from nmr_msgs_util.geometry import to_robot_frame
 from nmr_msgs_util.types import ReferenceSample
 from nmr_sim.core_loop import CENTIMETRE, LoopRun
 from nmr_sim.reference import Reference
 
-from nmr_controllers.batch import ReferenceStep, frame_error, to_robot_frame
+from nmr_controllers.batch import ReferenceStep, frame_error
 
 from .plant import BatchPlant
 

@@ -32,10 +32,11 @@ Seed 000 (SMC, HGO):
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Dict, List
 
+from nmr_msgs_util.geometry import pose_from_robot_frame_error
+from nmr_msgs_util.types import ReferenceSample
 from nmr_sim.studies.scenario import Scenario
 
 TOPICS = ('cmd_vel', 'ground_truth', 'reference', 'tracking_error')
@@ -58,12 +59,6 @@ class Figure:
     cases: List[str] = field(default_factory=list)
 
 
-def _pose_from_robot_frame_error(along: float, lateral: float, heading: float):
-    """Robot pose for a robot-frame error against a reference at the origin, heading 0."""
-    c, s = math.cos(heading), math.sin(heading)
-    return (c * along - s * lateral, s * along + c * lateral, heading)
-
-
 def _lockstep(**fields) -> Scenario:
     return Scenario(**{'lockstep': True, 'recorded_topics': TOPICS, 'compress': True, **fields})
 
@@ -78,7 +73,7 @@ def cases() -> Dict[str, Case]:
     def add(key, label, **fields):
         out[key] = Case(key, label, _lockstep(**fields))
 
-    start = _pose_from_robot_frame_error(0.04, -0.08, -0.02)
+    start = pose_from_robot_frame_error(ReferenceSample(0.0, 0.0, 0.0), 0.04, -0.08, -0.02)   # the line starts at the origin, heading 0
     for v in (1.0, 0.5, 0.25):
         # long enough for 10 m of travel: the lateral error decays per metre, not per second
         add(f'seed001_sim1_v{v}', f'v_end = {v} m/s', controller='geometric_tracker', trajectory='line',

@@ -36,6 +36,7 @@ import numpy as np
 
 from nmr_controllers.interface import law_class
 from nmr_controllers.law_table import SWEEP_DEFAULT
+from nmr_msgs_util.geometry import from_robot_frame
 from nmr_msgs_util.plots import pyplot, save
 from nmr_msgs_util.types import ReferenceSample
 from nmr_sim.batch import BATCH_LAWS, BatchPlant, batch_law, summarise_batch
@@ -169,12 +170,10 @@ def run_sweep(opts) -> Dict[str, object]:
     t = np.arange(int(round(duration / opts.dt)) + 1) * opts.dt
     reference = reference_arrays(opts, points, t, n)
     x0, y0, yaw0 = (np.asarray(getattr(reference, f))[0] for f in ('x', 'y', 'yaw'))
-    along = points.get('initial_along', 0.0)
-    lateral = points.get('initial_lateral', 0.0)
-    pose = np.column_stack(np.broadcast_arrays(
-        x0 + np.cos(yaw0) * along - np.sin(yaw0) * lateral,
-        y0 + np.sin(yaw0) * along + np.cos(yaw0) * lateral,
-        yaw0 + points.get('initial_heading', 0.0), np.zeros(n))[:3])
+    dx, dy = from_robot_frame(points.get('initial_along', 0.0), points.get('initial_lateral', 0.0),
+                              np.cos(yaw0), np.sin(yaw0))   # in the reference's start frame
+    pose = np.column_stack(np.broadcast_arrays(x0 + dx, y0 + dy, yaw0 + points.get('initial_heading', 0.0),
+                                               np.zeros(n))[:3])
     plant_overrides = {k: points[k] for k, kind in kinds.items() if kind == 'plant'}
     rows: List[dict] = []
     started = time.perf_counter()
