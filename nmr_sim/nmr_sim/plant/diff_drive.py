@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Optional, Tuple
+from typing import List, Optional, Tuple
 
 import numpy as np
 
@@ -209,11 +209,9 @@ class DiffDrivePlant:
 
         ideal_loop = p.inner_loop == 'first_order' and p.velocity_time_constant == 0.0
         noisy = p.wheel_speed_noise > 0.0
-        limit_v = p.accel_limit_v > 0.0
-        limit_w = p.accel_limit_omega > 0.0
-
-        if (self._fast_path and ideal_loop and not noisy and (not limit_v or self._set_v == target_v)
-                and (not limit_w or self._set_omega == target_omega)):
+        if (self._fast_path and ideal_loop and not noisy
+                and (p.accel_limit_v <= 0.0 or self._set_v == target_v)
+                and (p.accel_limit_omega <= 0.0 or self._set_omega == target_omega)):
             # constant velocities over the whole dt: one exact arc
             self._set_v, self._set_omega = target_v, target_omega
             self._w = list(self._wheel_setpoints(target_v, target_omega))
@@ -224,55 +222,18 @@ class DiffDrivePlant:
 
         n = max(1, math.ceil(dt / p.max_substep - 1e-9))
         h = dt / n
-        inertia, coulomb, viscous = p.wheel_inertia, p.coulomb_friction, p.viscous_friction
-        tau = p.velocity_time_constant
         if noisy:
             decay, kick = gauss_markov(h, p.wheel_speed_noise, p.wheel_noise_correlation_time)
         for _ in range(n):
-            # body setpoint: rate limit, mid-substep value
-            v0, w0 = self._set_v, self._set_omega
-            if limit_v:
-                v1 = rate_limit(v0, target_v, p.accel_limit_v * h)
-                v_mid = 0.5 * (v0 + v1)
-            else:
-                v1 = v_mid = target_v
-            if limit_w:
-                w1 = rate_limit(w0, target_omega, p.accel_limit_omega * h)
-                w_mid = 0.5 * (w0 + w1)
-            else:
-                w1 = w_mid = target_omega
-            self._set_v, self._set_omega = v1, w1
-            sp = self._wheel_setpoints(v_mid, w_mid)
-            means = [0.0, 0.0]
+            sp = self._wheel_setpoints(*self._rate_limited_setpoint(target_v, target_omega, h))
             if ideal_loop:
-                means[0], means[1] = sp
-                self._w = list(self._wheel_setpoints(v1, w1))
+                means = list(sp)
+                self._w = list(self._wheel_setpoints(self._set_v, self._set_omega))
                 self._ideal_effort()
             elif p.inner_loop == 'first_order':
-                stiffness = inertia / tau
-                for i in (0, 1):
-                    w_end, integral = _wheel_ode(self._w[i], sp[i], stiffness, 0.0, inertia,
-                                                 coulomb, viscous, h)
-                    self._w[i] = w_end
-                    means[i] = integral / h
-                    self._effort[i] = stiffness * (sp[i] - w_end)
-            else:  # 'pi'
-                kp, ki, t_max = p.pi_kp, p.pi_ki, p.max_torque
-                for i in (0, 1):
-                    error = sp[i] - self._w[i]
-                    integ = self._integral[i] + error * h
-                    torque = kp * error + ki * integ
-                    if t_max > 0.0 and abs(torque) > t_max:
-                        if torque * error > 0.0:   # saturated and winding up: hold the integral
-                            integ = self._integral[i]
-                            torque = kp * error + ki * integ
-                        torque = min(max(torque, -t_max), t_max)
-                    self._integral[i] = integ
-                    w_end, integral = _wheel_ode(self._w[i], sp[i], 0.0, torque, inertia,
-                                                 coulomb, viscous, h)
-                    self._w[i] = w_end
-                    means[i] = integral / h
-                    self._effort[i] = torque
+                means = self._first_order_loop(sp, h)
+            else:
+                means = self._pi_loop(sp, h)
             if noisy:
                 normals = self._rng_process.standard_normal(2).tolist()
                 for i in (0, 1):
@@ -282,6 +243,59 @@ class DiffDrivePlant:
                     means[i] += 0.5 * (n0 + n1)
             self._advance_poses(means[0], means[1], h)
         self._advance_time(dt)
+
+    def _rate_limited_setpoint(self, target_v: float, target_omega: float, h: float) -> Tuple[float, float]:
+        """Body setpoint over one substep h: rate-limited towards the target; returns its mid-substep
+        value (v m/s, omega rad/s), keeps the end value."""
+        p = self.params
+        v0, w0 = self._set_v, self._set_omega
+        if p.accel_limit_v > 0.0:
+            v1 = rate_limit(v0, target_v, p.accel_limit_v * h)
+            v_mid = 0.5 * (v0 + v1)
+        else:
+            v1 = v_mid = target_v
+        if p.accel_limit_omega > 0.0:
+            w1 = rate_limit(w0, target_omega, p.accel_limit_omega * h)
+            w_mid = 0.5 * (w0 + w1)
+        else:
+            w1 = w_mid = target_omega
+        self._set_v, self._set_omega = v1, w1
+        return v_mid, w_mid
+
+    def _first_order_loop(self, sp: Tuple[float, float], h: float) -> List[float]:
+        """The 'first_order' wheel loop over h: J dw/dt = (J/tau)(w_sp - w) - friction; mean wheel speeds."""
+        p = self.params
+        inertia, coulomb, viscous = p.wheel_inertia, p.coulomb_friction, p.viscous_friction
+        stiffness = inertia / p.velocity_time_constant
+        w = self._w
+        left, left_integral = _wheel_ode(w[0], sp[0], stiffness, 0.0, inertia, coulomb, viscous, h)
+        right, right_integral = _wheel_ode(w[1], sp[1], stiffness, 0.0, inertia, coulomb, viscous, h)
+        w[0], w[1] = left, right
+        self._effort[0], self._effort[1] = stiffness * (sp[0] - left), stiffness * (sp[1] - right)
+        return [left_integral / h, right_integral / h]
+
+    def _pi_loop(self, sp: Tuple[float, float], h: float) -> List[float]:
+        """The 'pi' wheel loop over h: digital PI torque, saturation with anti-windup, friction;
+        mean wheel speeds."""
+        p = self.params
+        kp, ki, t_max = p.pi_kp, p.pi_ki, p.max_torque
+        means = [0.0, 0.0]
+        for i in (0, 1):
+            error = sp[i] - self._w[i]
+            integ = self._integral[i] + error * h
+            torque = kp * error + ki * integ
+            if t_max > 0.0 and abs(torque) > t_max:
+                if torque * error > 0.0:   # saturated and winding up: hold the integral
+                    integ = self._integral[i]
+                    torque = kp * error + ki * integ
+                torque = min(max(torque, -t_max), t_max)
+            self._integral[i] = integ
+            w_end, integral = _wheel_ode(self._w[i], sp[i], 0.0, torque, p.wheel_inertia,
+                                         p.coulomb_friction, p.viscous_friction, h)
+            self._w[i] = w_end
+            means[i] = integral / h
+            self._effort[i] = torque
+        return means
 
     # --------------------------------------------------------------- outputs
     @property
