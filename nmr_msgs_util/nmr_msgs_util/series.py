@@ -20,9 +20,18 @@ from nmr_msgs_util.geometry import robot_frame_error
 from nmr_msgs_util.types import ReferenceSample, RobotState
 
 
+class _Stamped:
+    """A series of samples at stamps ``t`` (s); its length is their number."""
+
+    t: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+
 @dataclass(frozen=True)
-class PoseSeries:
-    """Planar poses and body velocities at stamps t (s)."""
+class PoseSeries(_Stamped):
+    """Planar poses (m, m, rad) and body velocities (m/s, rad/s) at stamps t (s)."""
 
     t: np.ndarray
     x: np.ndarray
@@ -31,18 +40,14 @@ class PoseSeries:
     v: np.ndarray
     omega: np.ndarray
 
-    def __len__(self) -> int:
-        return len(self.t)
-
 
 @dataclass(frozen=True)
-class CommandSeries:
+class CommandSeries(_Stamped):
+    """Velocity commands v (m/s), omega (rad/s) at stamps t (s)."""
+
     t: np.ndarray
     v: np.ndarray
     omega: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.t)
 
 
 @dataclass(frozen=True)
