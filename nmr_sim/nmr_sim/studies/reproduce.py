@@ -63,11 +63,25 @@ class Claim:
     judge: Callable[[Runs], Tuple[str, str]]
 
 
+#: every claim of the papers with its judge, in the table's order (the order of the judges below)
+CLAIMS: List[Claim] = []
+
+
+def claim(paper: str, where: str, text: str):
+    """Register the decorated ``judge(runs) -> (measured, verdict)`` as the judge of one claim."""
+    def register(judge: Callable[[Runs], Tuple[str, str]]):
+        CLAIMS.append(Claim(paper, where, text, judge))
+        return judge
+    return register
+
+
+@claim('seed 001', 'Sec. 7, Fig. 9', 'On an ideal MR the initial errors vanish')
 def _sim1(r: Runs):
     worst = max(final_distance(r[f'seed001_sim1_v{v}']) for v in (1.0, 0.5, 0.25))
     return f'largest final ‖(dx, dy)‖ = {worst * 1e3:.3f} mm', HOLDS if worst < 1e-3 else FAILS
 
 
+@claim('seed 001', 'App. B', 'The lateral error converges geometrically: per metre covered, the same for every v_ref')
 def _geometric_convergence(r: Runs):
     shrink = [lateral_after_distance(r[f'seed001_sim1_v{v}'], 2.0) for v in (1.0, 0.5, 0.25)]
     spread = max(shrink) / min(shrink)
@@ -75,6 +89,8 @@ def _geometric_convergence(r: Runs):
     return text, HOLDS if spread < 1.5 and max(shrink) < 0.3 else FAILS
 
 
+@claim('seed 001', 'Sec. 7, Fig. 10', 'A velocity deadband on a line gives an along-track error but no lateral or '
+       'orientation error')
 def _sim2(r: Runs):
     dx, dy, dphi, _ = steady(r['seed001_sim2_v1.0'])
     ok = abs(dx - (-0.05 / 5.0)) < 1e-3 and abs(dy) < 1e-3 and abs(dphi) < 1e-3
@@ -82,6 +98,8 @@ def _sim2(r: Runs):
             f'dphi_ss = {dphi * 1e3:.3f} mrad', HOLDS if ok else FAILS)
 
 
+@claim('seed 001', 'Sec. 7, Fig. 11', 'The steady-state error grows as the radius v/omega decreases, until no steady '
+       'state exists')
 def _sim3(r: Runs):
     ss = [math.hypot(*steady(r[f'seed001_sim3_v{v}'])[:2]) for v in (1.0, 0.5, 0.25)]
     wobble = steady(r['seed001_sim3_v0.03'])[3]
@@ -91,6 +109,7 @@ def _sim3(r: Runs):
     return text, HOLDS if grows and wobble > 1e-3 else (PARTLY if grows else FAILS)
 
 
+@claim('seed 001', 'Sec. 7, Fig. 12', 'For a constant radius the steady state is the same for every v_ref')
 def _sim4(r: Runs):
     ss = [math.hypot(*steady(r[f'seed001_sim4_v{v}'])[:2]) for v in (1.0, 0.5, 0.25, 0.03)]
     spread = max(ss) - min(ss)
@@ -98,12 +117,14 @@ def _sim4(r: Runs):
     return text, HOLDS if spread < 1e-3 else FAILS
 
 
+@claim('seed 001', 'Sec. 1, App. C', "Kanayama's steady-state error grows as v_ref falls (as 1/v_ref)")
 def _kanayama(r: Runs):
     dy = [abs(steady(r[f'seed001_kanayama_v{v}'])[1]) for v in (1.0, 0.5, 0.25, 0.03)]
     text = '‖dy_ss‖ = ' + ', '.join(f'{d * 1e3:.2f}' for d in dy) + ' mm for v = 1, 0.5, 0.25, 0.03 m/s'
     return text, HOLDS if dy[-1] > 4 * dy[0] else FAILS
 
 
+@claim('seed 001', 'Sec. 9, Fig. 17', 'On the MART path the absolute error stays below 1 cm almost all the time')
 def _mart(r: Runs):
     shares = {}
     for key in ('seed001_mart', 'seed001_mart_kanayama'):
@@ -115,6 +136,8 @@ def _mart(r: Runs):
     return text, HOLDS if share > 0.9 else (PARTLY if share > 0.5 else FAILS)
 
 
+@claim('seed 000', 'Sec. III.A, Thm. 1, Fig. 2-4', 'The SMC law (17) stabilises the robot at the set-point '
+       '(globally)')
 def _stabilizer(r: Runs):
     published = final_distance(r['seed000_stabilizer_as_published'])
     converging = final_distance(r['seed000_stabilizer_converging'])
@@ -122,6 +145,8 @@ def _stabilizer(r: Runs):
             f'Aicardi variant: {converging * 1e3:.3f} mm', FAILS if published > 0.05 else HOLDS)
 
 
+@claim('seed 000', 'Sec. III.B, Fig. 5-7', 'Eq. (21) with k1 = k2 = -8 tracks the circle from p(0) = (2, 1, 1); '
+       'errors go to zero')
 def _circle(r: Runs):
     published = final_distance(r['seed000_circle_as_published'])
     corrected = final_distance(r['seed000_circle_corrected'])
@@ -129,6 +154,7 @@ def _circle(r: Runs):
             FAILS if published > 0.05 else HOLDS)
 
 
+@claim('seed 000', 'Sec. IV, Fig. 9', 'The HGO-based control input has fewer perturbations')
 def _hgo_chatter(r: Runs):
     hgo, raw = (total_variation_rate(r[key].cmd_vel.t, r[key].cmd_vel.v, r[key].cmd_vel.omega)
                 for key in ('seed000_sine_hgo', 'seed000_sine_smc_noisy'))
@@ -136,6 +162,7 @@ def _hgo_chatter(r: Runs):
             f'({raw / hgo:.1f}x less)', HOLDS if hgo < raw else FAILS)
 
 
+@claim('seed 000', 'Sec. IV, Fig. 8', 'The output-feedback (HGO) tracking errors go to zero')
 def _hgo_tracking(r: Runs):
     hgo = steady(r['seed000_sine_hgo'], 20.0)
     raw = steady(r['seed000_sine_smc_noisy'], 20.0)
@@ -145,25 +172,6 @@ def _hgo_tracking(r: Runs):
             PARTLY if h < 0.01 else FAILS)
 
 
-CLAIMS = [
-    Claim('seed 001', 'Sec. 7, Fig. 9', 'On an ideal MR the initial errors vanish', _sim1),
-    Claim('seed 001', 'App. B', 'The lateral error converges geometrically: per metre covered, the same for every v_ref',
-          _geometric_convergence),
-    Claim('seed 001', 'Sec. 7, Fig. 10', 'A velocity deadband on a line gives an along-track error but no lateral '
-          'or orientation error', _sim2),
-    Claim('seed 001', 'Sec. 7, Fig. 11', 'The steady-state error grows as the radius v/omega decreases, until no '
-          'steady state exists', _sim3),
-    Claim('seed 001', 'Sec. 7, Fig. 12', 'For a constant radius the steady state is the same for every v_ref', _sim4),
-    Claim('seed 001', 'Sec. 1, App. C', "Kanayama's steady-state error grows as v_ref falls (as 1/v_ref)", _kanayama),
-    Claim('seed 001', 'Sec. 9, Fig. 17', 'On the MART path the absolute error stays below 1 cm almost all the time',
-          _mart),
-    Claim('seed 000', 'Sec. III.A, Thm. 1, Fig. 2-4', 'The SMC law (17) stabilises the robot at the set-point '
-          '(globally)', _stabilizer),
-    Claim('seed 000', 'Sec. III.B, Fig. 5-7', 'Eq. (21) with k1 = k2 = -8 tracks the circle from p(0) = (2, 1, 1); '
-          'errors go to zero', _circle),
-    Claim('seed 000', 'Sec. IV, Fig. 9', 'The HGO-based control input has fewer perturbations', _hgo_chatter),
-    Claim('seed 000', 'Sec. IV, Fig. 8', 'The output-feedback (HGO) tracking errors go to zero', _hgo_tracking),
-]
 
 
 def judge(runs: Runs) -> List[Dict[str, str]]:
