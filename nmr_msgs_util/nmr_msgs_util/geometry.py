@@ -1,4 +1,4 @@
-"""Planar geometry shared by the cores: angle wrapping and the pose error."""
+"""Planar geometry shared by the cores: angle wrapping, the robot-frame error and its inverse, the exact arc."""
 from __future__ import annotations
 
 import math
