@@ -1,5 +1,4 @@
 """Kanayama et al. 1990 tracker (seed 001 App. C eq. 21)."""
-import math
 
 import numpy as np
 import pytest
