@@ -36,6 +36,8 @@ import numpy as np
 
 from nmr_controllers.interface import law_class
 from nmr_controllers.law_table import SWEEP_DEFAULT
+from nmr_msgs_util.geometry import from_robot_frame
+from nmr_msgs_util.plots import pyplot, save
 from nmr_msgs_util.types import ReferenceSample
 from nmr_sim.batch import BATCH_LAWS, BatchPlant, batch_law, summarise_batch
 from nmr_sim.batch.plant import NUMERIC as PLANT_FIELDS
@@ -168,12 +170,10 @@ def run_sweep(opts) -> Dict[str, object]:
     t = np.arange(int(round(duration / opts.dt)) + 1) * opts.dt
     reference = reference_arrays(opts, points, t, n)
     x0, y0, yaw0 = (np.asarray(getattr(reference, f))[0] for f in ('x', 'y', 'yaw'))
-    along = points.get('initial_along', 0.0)
-    lateral = points.get('initial_lateral', 0.0)
-    pose = np.column_stack(np.broadcast_arrays(
-        x0 + np.cos(yaw0) * along - np.sin(yaw0) * lateral,
-        y0 + np.sin(yaw0) * along + np.cos(yaw0) * lateral,
-        yaw0 + points.get('initial_heading', 0.0), np.zeros(n))[:3])
+    dx, dy = from_robot_frame(points.get('initial_along', 0.0), points.get('initial_lateral', 0.0),
+                              np.cos(yaw0), np.sin(yaw0))   # in the reference's start frame
+    pose = np.column_stack(np.broadcast_arrays(x0 + dx, y0 + dy, yaw0 + points.get('initial_heading', 0.0),
+                                               np.zeros(n))[:3])
     plant_overrides = {k: points[k] for k, kind in kinds.items() if kind == 'plant'}
     rows: List[dict] = []
     started = time.perf_counter()
@@ -217,13 +217,9 @@ def write_outputs(result: Dict[str, object], out: Path, plots: bool) -> List[Pat
 
 
 def plot_sweep(result: Dict[str, object], out: Path) -> Path:
-    import matplotlib
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-
     axes = list(result['config']['axes'])
     first, others = axes[0], axes[1:]
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(7, 7), sharex=True)
+    fig, (top, bottom) = pyplot().subplots(2, 1, figsize=(7, 7), sharex=True)
     groups: Dict[tuple, list] = {}
     for row in result['rows']:
         groups.setdefault((row['controller'],) + tuple(row[k] for k in others), []).append(row)
@@ -240,14 +236,7 @@ def plot_sweep(result: Dict[str, object], out: Path) -> Path:
     c = result['config']
     top.set_title(f'{c["trajectory"]}' + (f' r = {c["radius_m"]:g} m' if c['trajectory'] == 'circle' else '')
                   + f', plant {c["preset"]}, last {c["window_s"]:.0f} s of {c["duration_s"]:.0f} s')
-    for a in (top, bottom):
-        a.grid(True, alpha=0.3)
-    top.legend(fontsize=7)
-    fig.tight_layout()
-    path = out / f'steady_state_vs_{first}.png'
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save(fig, [top, bottom], out / f'steady_state_vs_{first}.png', legend_fontsize=7)
 
 
 def _key_values(items: Sequence[str], what: str) -> Dict[str, object]:
