@@ -8,9 +8,6 @@ LIMIT = 60
 ROOT = Path(__file__).resolve().parents[2]
 SOURCES = sorted(path for package in ('nmr_msgs_util', 'nmr_sim', 'nmr_controllers')
                  for path in (ROOT / package / package).rglob('*.py'))
-# still too long, in files whose owner is changing them now; strict: a fix turns these red until removed
-PENDING = {'nmr_controllers/nmr_controllers/node.py': 'ControllerNode.__init__',
-           'nmr_msgs_util/nmr_msgs_util/play.py': 'main'}
 
 
 def long_functions(path: Path):
@@ -22,9 +19,7 @@ def long_functions(path: Path):
 
 
 def _case(path: Path):
-    name = str(path.relative_to(ROOT))
-    marks = [pytest.mark.xfail(strict=True, reason=f'{PENDING[name]}: refactor pending')] if name in PENDING else []
-    return pytest.param(path, id=name, marks=marks)
+    return pytest.param(path, id=str(path.relative_to(ROOT)))
 
 
 def test_sources_are_found():
