@@ -86,7 +86,7 @@ def closed_loop_nodes(s: Scenario) -> List[NodeSpec]:
 
 
 # ``ros2 launch nmr_sim closed_loop.launch.py`` arguments: name -> (default, help). The
-# defaults are the nodes' own (tests/test_launch_arguments.py holds them to that), so a
+# defaults are the nodes' own (tests/test_node_faces.py holds them to that), so a
 # launched loop and `ros2 run` nodes behave alike.
 LAUNCH_ARGUMENTS = {
     'controller': ('geometric_tracker', 'controller executable of nmr_controllers'),
