@@ -61,3 +61,22 @@ def test_nmr_error_is_exit_code_2(capsys):
         raise NmrError('bad input\nsecond line')
     assert run(ARGV, Node, bad) == 2
     assert capsys.readouterr().err.strip().startswith('error: bad input')
+
+
+def test_a_hung_dds_teardown_exits_with_the_run_code(monkeypatch):
+    """Fast DDS can deadlock destroying a participant after the node's work is done: the
+    deadline exits with the run's code instead of hanging until a SIGABRT."""
+    import threading
+
+    from nmr_msgs_util import node_main
+    exits = []
+    done = threading.Event()
+    monkeypatch.setattr(node_main, 'TEARDOWN_TIMEOUT_S', 0.05)
+    monkeypatch.setattr(node_main.os, '_exit', lambda code: (exits.append(code), done.set()))
+    with node_main._teardown_deadline(2):
+        assert done.wait(5.0)  # a teardown that does not come back
+    assert exits == [2]
+    exits.clear()
+    with node_main._teardown_deadline(0):
+        pass  # a teardown that does
+    assert not done.clear() and not done.wait(0.2) and exits == []

@@ -59,8 +59,9 @@ def test_stalled_plant_integrates_the_elapsed_time(nodes, probe):
 
 @pytest.mark.parametrize('stalled', ['controller', 'reference_trajectory', 'diff_drive_sim'])
 def test_loop_recovers_from_a_stall(nodes, probe, stalled):
-    """Kanayama, the law that was 1-2.8 m off for 25 s after a plant stall."""
-    for spec in closed_loop_nodes(Scenario(controller='kanayama_tracker', trajectory='circle', preset='mart_like',
+    """Kanayama, the law that was 1-2.8 m off for 25 s after a plant stall. The ideal plant: on
+    mart_like Kanayama's 1990 gains can limit-cycle from any perturbation of a few cm (README)."""
+    for spec in closed_loop_nodes(Scenario(controller='kanayama_tracker', trajectory='circle', preset='ideal',
                                            duration=0.0)):
         nodes.start(spec)
     errors = probe.subscribe(Vector3Stamped, 'tracking_error', 200)
@@ -70,5 +71,5 @@ def test_loop_recovers_from_a_stall(nodes, probe, stalled):
     assert probe.collect(errors, lambda ms: bool(ms) and stamp_s(ms[-1]) - stamp_s(ms[0]) > 6.0, timeout=30.0)
     t0 = stamp_s(errors.messages[0])
     late = [math.hypot(m.vector.x, m.vector.y) for m in errors.messages if stamp_s(m) - t0 > 3.0]
-    assert max(late) < 0.02, (stalled, max(late))  # mart_like: ~9 mm steady state
+    assert max(late) < 0.01, (stalled, max(late))
     assert all(abs(m.vector.z) < 0.05 for m in errors.messages if stamp_s(m) - t0 > 3.0)

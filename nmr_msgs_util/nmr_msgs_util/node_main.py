@@ -1,8 +1,11 @@
 """The one ``main`` of every nmr node: --help, init, spin, clean shutdown."""
 from __future__ import annotations
 
+import contextlib
 import faulthandler
+import os
 import sys
+import threading
 from typing import Callable, Optional, Sequence
 
 import rclpy
@@ -48,13 +51,29 @@ def closing_logger(node):
     return rclpy.logging.get_logger(f'{node.get_logger().name}.closing')
 
 
-def _close(node) -> None:
-    """``node.close()`` (if it has one: it must finish first, e.g. a bag's index and metadata,
-    even when destroying the node hangs in DDS), then destroy the node."""
-    close = getattr(node, 'close', None)
-    if close is not None:
-        close()
-    node.destroy_node()
+TEARDOWN_TIMEOUT_S = 5.0  # longest wait for DDS to let a finished node go
+
+
+@contextlib.contextmanager
+def _teardown_deadline(code: int):
+    """Exit with ``code`` if DDS teardown hangs once the node's work is done and saved.
+
+    Fast DDS 2.14 can deadlock in participant destruction (lease check against endpoint
+    removal, eProsima/Fast-DDS#6502): a reference node that had done its job hung in
+    destroy_node until the test's SIGABRT. Nothing is left to lose by then.
+    """
+    def give_up() -> None:
+        print(f'DDS teardown hung for {TEARDOWN_TIMEOUT_S} s after the node finished: exiting',
+              file=sys.stderr, flush=True)
+        os._exit(code)
+
+    timer = threading.Timer(TEARDOWN_TIMEOUT_S, give_up)
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()
 
 
 def run(argv: Sequence[str], make_node: Callable[[], 'rclpy.node.Node'],
@@ -87,12 +106,17 @@ def run(argv: Sequence[str], make_node: Callable[[], 'rclpy.node.Node'],
             raise
     finally:
         if node is not None:
-            _close(node)
-        try:
-            rclpy.try_shutdown()
-        except RuntimeError:
-            # the signal handler's thread shut the context down between try_shutdown's check
-            # and its rcl_shutdown ("rcl_shutdown already called"): shut down is what we wanted
-            if rclpy.ok():
-                raise
+            close = getattr(node, 'close', None)
+            if close is not None:
+                close()  # first, whole: e.g. a bag's index and metadata
+        with _teardown_deadline(code):
+            if node is not None:
+                node.destroy_node()
+            try:
+                rclpy.try_shutdown()
+            except RuntimeError:
+                # the signal handler's thread shut the context down between try_shutdown's
+                # check and its rcl_shutdown ("rcl_shutdown already called"): that is the goal
+                if rclpy.ok():
+                    raise
     return code
