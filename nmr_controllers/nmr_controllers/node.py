@@ -20,11 +20,11 @@ from nmr_msgs_util.reference_pairing import ReferencePairing
 from nmr_msgs_util.ros_params import DataclassParameters, declare, parameters_help
 from nmr_msgs_util.time_jumps import describe_jump, watch_time_jumps
 from nmr_msgs_util.types import RobotState, VelocityCommand
+from nmr_msgs_util.wait_report import WaitReport
 
 NS = 1e-9
 NODE_NAME = 'controller'  # every law: `ros2 param set /controller ...` works whichever runs
 ZERO = VelocityCommand(0.0, 0.0)
-WAIT_REPORT_S = 1.0  # a lockstep controller blocked this long says what it waits for
 
 
 class ControllerNode(Node):
@@ -92,6 +92,7 @@ class ControllerNode(Node):
         self._pairing = ReferencePairing()
         self._unpaired_told = 0
         self._waiting_since: Optional[float] = None
+        self._waits = WaitReport(lambda text: self.get_logger().info(f'lockstep: {text}'))
         self._create_interfaces()
         self._jumps = watch_time_jumps(self, self._on_time_jump)
         self._jump_threshold_ns = int(self.get_parameter('time_jump_threshold').value / NS)
@@ -271,8 +272,8 @@ class ControllerNode(Node):
 
     def _lockstep_poll(self) -> None:
         self._try_lockstep()
-        if self._waiting_since is not None and time.monotonic() - self._waiting_since > WAIT_REPORT_S:
-            self.get_logger().info(f'lockstep: waiting for {self._lockstep_blocker()}', throttle_duration_sec=5.0)
+        if self._waiting_since is not None:
+            self._waits.report(self._lockstep_blocker(), self._waiting_since, time.monotonic())
 
     def _fresh(self, stamp: Optional[int], now: int) -> bool:
         # a stamp in the future is as wrong as a stale one (a clock that went back)

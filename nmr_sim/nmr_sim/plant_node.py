@@ -21,6 +21,7 @@ from nmr_msgs_util.node_main import run_node
 from nmr_msgs_util.ros_params import ParameterError, declare
 from nmr_msgs_util.time_jumps import describe_jump, watch_time_jumps
 from nmr_msgs_util.types import VelocityCommand
+from nmr_msgs_util.wait_report import WaitReport
 from nmr_sim.plant import DiffDrivePlant, PlantParams, PRESETS, params_from_preset
 from nmr_sim.plant.realtime import tick_segments
 
@@ -33,7 +34,6 @@ NS = 1e-9
 ZERO = VelocityCommand(0.0, 0.0)
 DEFAULT_PRESET = 'mart_like'  # the non-ideal "I + Delta" robot of the seed papers
 RETRANSMIT_S = 0.1
-WAIT_REPORT_S = 1.0  # a lockstep plant blocked this long says what it waits for
 FLUSH_TIMEOUT_S = 1.0  # longest wait for subscribers to acknowledge the final samples
 LOCKSTEP_DEPTH = 1000  # history of the state publishers in lockstep (see _create_publishers)
 # odometry covariance: small on the measured axes, large on the unobservable ones (REP-105 style)
@@ -190,6 +190,7 @@ class PlantNode(Node):
         self._sim_ns = 0
         self._published_at: Optional[float] = None
         self._started_at = time.monotonic()
+        self._waits = WaitReport(lambda text: self.get_logger().info(f'lockstep: {text}'))
         self.create_timer(RETRANSMIT_S, self._lockstep_watchdog)
 
     def _start_real_time(self) -> None:
@@ -383,8 +384,8 @@ class PlantNode(Node):
                 self._publish_step()
             elif now - self._started_at > self._startup_timeout:
                 raise FatalError(f'lockstep: never started: no {blocker} within {self._startup_timeout} s')
-            elif now - self._started_at > WAIT_REPORT_S:
-                self.get_logger().info(f'lockstep: waiting for {blocker}', throttle_duration_sec=5.0)
+            else:
+                self._waits.report(blocker, self._started_at, now)
             return
         waited = now - self._published_at
         if waited > self._lockstep_timeout:
@@ -392,9 +393,9 @@ class PlantNode(Node):
                 f'lockstep: no cmd_vel stamped {self._sim_ns * NS:.3f} s within {self._lockstep_timeout} s '
                 f'(cmd_vel publishers: {self._cmd_publishers()}); a lockstep controller answers an odom stamp '
                 'once it holds the reference of that stamp: its log says what it waits for')
-        if waited > WAIT_REPORT_S:
-            self.get_logger().info(f'lockstep: waiting for cmd_vel stamped {self._sim_ns * NS:.3f} s '
-                                   f'(publishers: {self._cmd_publishers()})', throttle_duration_sec=5.0)
+        if waited > self._waits.after_s:  # (the graph query only then)
+            self._waits.report(f'cmd_vel stamped {self._sim_ns * NS:.3f} s (publishers: {self._cmd_publishers()})',
+                               self._published_at, now)
         if waited > RETRANSMIT_S:
             # the reference node may have missed this tick while it was being discovered;
             # only /clock is re-sent, so recorded state topics hold each stamp once

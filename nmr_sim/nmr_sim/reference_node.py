@@ -18,11 +18,11 @@ from nmr_msgs_util.graph import node_of
 from nmr_msgs_util.node_main import run_node
 from nmr_msgs_util.ros_params import DataclassParameters, ParameterError, declare
 from nmr_msgs_util.time_jumps import describe_jump, watch_time_jumps
+from nmr_msgs_util.wait_report import WaitReport
 from nmr_sim.reference import REFERENCES, Limits, Scheduled, make_reference
 from nmr_sim.reference.path_topic import PathTopic
 
 NS = 1e-9
-WAIT_REPORT_S = 1.0  # a node blocked this long says what it waits for
 COMMAND_TYPES = ('geometry_msgs/msg/Twist', 'geometry_msgs/msg/TwistStamped')
 
 
@@ -96,7 +96,8 @@ class ReferenceNode(Node):
         self._sim_time = self.get_parameter('use_sim_time').value
         self._origin_ns: Optional[int] = 0 if self._sim_time else None
         self._next_k = 0
-        self._waiting_since = time.monotonic()
+        self._started_at = time.monotonic()
+        self._waits = WaitReport(self.get_logger().info)
         # sim time (lockstep): a history deep enough for a recorder that lags behind (see plant_node)
         depth = 1000 if self._sim_time else 50
         self._pub = self.create_publisher(Odometry, 'reference', depth)
@@ -176,8 +177,7 @@ class ReferenceNode(Node):
         self._on_clock(Clock(clock=conv.ns_to_stamp(now)))
 
     def _waiting(self, what: str) -> None:
-        if time.monotonic() - self._waiting_since > WAIT_REPORT_S:
-            self.get_logger().info(f'waiting for {what}', throttle_duration_sec=5.0)
+        self._waits.report(what, self._started_at, time.monotonic())
 
     def _on_clock(self, msg: Clock) -> None:
         # the plant re-sends /clock while it waits, so a closed gate opens on a later tick
