@@ -22,6 +22,15 @@ def node_of(endpoint_info) -> str:
     return f'{endpoint_info.node_namespace.rstrip("/")}/{endpoint_info.node_name}'
 
 
+def followed_type(counts, configured, other):
+    """The message type a subscription should have: ``configured`` while anyone publishes it
+    or nobody publishes ``other``, else ``other`` (e.g. teleop's Twist for a TwistStamped plant).
+    ``counts``: publishers per type name (``TypeMismatchWatch.check``); the types are classes."""
+    if counts[type_name(configured)] or not counts[type_name(other)]:
+        return configured
+    return other
+
+
 def type_name(msg_type) -> str:
     """'geometry_msgs/msg/Twist' of a message class."""
     return f'{msg_type.__module__.split(".")[0]}/msg/{msg_type.__name__}'

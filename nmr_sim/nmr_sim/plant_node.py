@@ -16,7 +16,7 @@ from sensor_msgs.msg import JointState
 
 from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.errors import Completed, FatalError
-from nmr_msgs_util.graph import TypeMismatchWatch, node_of, type_name
+from nmr_msgs_util.graph import TypeMismatchWatch, followed_type, node_of, type_name
 from nmr_msgs_util.node_main import run_node
 from nmr_msgs_util.ros_params import ParameterError, declare
 from nmr_msgs_util.time_jumps import describe_jump, watch_time_jumps
@@ -209,11 +209,10 @@ class PlantNode(Node):
         if types is None:
             return
         # real time: follow the type that is published, the configured one when both are
-        configured = type_name(TwistStamped if self._stamped else Twist)
-        other = type_name(Twist if self._stamped else TwistStamped)
-        wanted = configured if types[configured] or not types[other] else other
+        configured, other = (TwistStamped, Twist) if self._stamped else (Twist, TwistStamped)
+        msg_type = followed_type(types, configured, other)
+        wanted = type_name(msg_type)
         if wanted != self._cmd_types.own_type:
-            msg_type = TwistStamped if wanted == type_name(TwistStamped) else Twist
             self.destroy_subscription(self._cmd_sub)
             self._cmd_sub = self.create_subscription(msg_type, 'cmd_vel', self._on_cmd, 10)
             self._cmd_types.set_endpoint(self._cmd_sub, msg_type)
