@@ -19,7 +19,11 @@ def wrap_angle(angle):
     """
     if isinstance(angle, (float, int)):
         return wrap_scalar(angle)
-    angle = np.asarray(angle, dtype=float)
+    return wrap_array(np.asarray(angle, dtype=float))
+
+
+def wrap_array(angle: np.ndarray) -> np.ndarray:
+    """``wrap_angle`` of a float array, without its conversion (the hot paths pass arrays)."""
     return angle - TWO_PI * np.floor((angle + math.pi) * (1.0 / TWO_PI))
 
 

@@ -4,7 +4,8 @@
 ``math`` ones when every input is a plain float or int (several times faster
 per call than numpy on scalars), numpy ones otherwise. Both give sign(0) = 0
 and sat(x) = x clipped to [-1, 1], clip(x, L) to [-L, L]; ``select(condition, a, b)`` is the
-conditional expression / ``numpy.where``; ``any``/``all(condition)`` reduce a condition to one bool.
+conditional expression / ``numpy.where``; ``any``/``all(condition)`` reduce a condition to one bool;
+``wrap(angle)`` is ``nmr_msgs_util.geometry.wrap_angle`` to [-pi, pi) without its type test.
 Conditions combine with ``&`` and ``|``, which mean the same on bools and bool arrays
 (``not``/``~`` do not: compare instead).
 """
@@ -13,6 +14,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
+from nmr_msgs_util.geometry import wrap_array, wrap_scalar
 
 
 #: the functions math and numpy both name alike
@@ -60,9 +63,9 @@ def _array_all(condition) -> bool:
 
 
 _Scalar = _namespace('Scalar', math, maximum=max, minimum=min, atan=math.atan, sign=_sign, sat=_sat, select=_select, clip=_clip,
-                     any=bool, all=bool)
+                     any=bool, all=bool, wrap=wrap_scalar)
 _Array = _namespace('Array', np, maximum=np.maximum, minimum=np.minimum, atan=np.arctan, sign=np.sign, select=np.where, sat=_array_sat,
-                    clip=_array_clip, any=_array_any, all=_array_all)
+                    clip=_array_clip, any=_array_any, all=_array_all, wrap=wrap_array)
 
 
 def elementwise(*values):

@@ -114,11 +114,11 @@ def _command(value, n: int) -> np.ndarray:
     return value if value.shape == (n,) else np.broadcast_to(value, (n,))
 
 
-def _rate_limited(current, target, max_delta, mask, all_on: bool, any_on: bool):
+def _rate_limited(current, target, max_delta, mask, all_on: bool, any_on: bool, f):
     """(end value, mid-substep value) of the rate limit, only where ``mask``."""
     if not any_on:
         return target, target
-    end = rate_limit(current, target, max_delta)
+    end = rate_limit(current, target, max_delta, f)
     mid = 0.5 * (current + end)
     if all_on:
         return end, mid
@@ -156,6 +156,7 @@ class BatchPlant:
         self._loop = loop_constants(p['inner_loop'], p['wheel_inertia'], p['velocity_time_constant'],
                                     p['viscous_friction'], p['coulomb_friction'], p['pi_kp'], p['pi_ki'],
                                     p['max_torque'])
+        self._f = self._loop.f
         self._ideal = (p['velocity_time_constant'] == 0.0) & (p['inner_loop'] == 'first_order')
         self._all_ideal = bool(self._ideal.all())
         self._any_ideal = bool(self._ideal.any())
@@ -185,7 +186,8 @@ class BatchPlant:
         self._all_wheel_limit = bool(limited.all())
         maps = body_maps(self._radius, self._track, p['slip_left'], p['slip_right'], p['odom_scale_error'],
                          p['odom_track_error'])
-        self._maps = BodyMaps(*(np.stack(pair) for pair in maps))
+        self._maps = maps   # rows (truth, odometry) of (N,) maps, and both rows as one of (2, N) maps:
+        self._both_maps = (BodyMaps(*(np.stack(pair) for pair in zip(*maps))),)
 
     def reset(self, seed: int | None = None) -> None:
         if seed is not None:
@@ -229,7 +231,7 @@ class BatchPlant:
         if not self._any_wheel_limit:
             return sp
         with np.errstate(divide='ignore', invalid='ignore'):   # robots without a limit (0) are kept below
-            limited = np.stack(limit_wheel_speeds(sp[0], sp[1], self._wheel_limit, self.scale_mode))
+            limited = np.stack(limit_wheel_speeds(sp[0], sp[1], self._wheel_limit, self.scale_mode, self._f))
         return limited if self._all_wheel_limit else np.where(self._wheel_limit > 0.0, limited, sp)
 
     def _advance_poses(self, mean, h):
@@ -238,8 +240,9 @@ class BatchPlant:
         if self._since_anchor >= REANCHOR:
             self._reanchor()
         self._since_anchor += 1
-        v, omega = wheels_to_body(l, r, self._maps, slice(None))
-        self._position, self._heading, self._yaw = advance_arc(self._position, self._heading, self._yaw, v, omega, h)
+        v, omega = wheels_to_body(l, r, self._both_maps, 0)
+        self._position, self._heading, self._yaw = advance_arc(self._position, self._heading, self._yaw, v, omega, h,
+                                                               self._f)
 
     # pose views (N,)
     x = property(lambda self: self._position.real[0])
@@ -299,7 +302,7 @@ class BatchPlant:
         command = np.stack((_command(v_cmd, self.n), _command(omega_cmd, self.n)))
         if not math.isfinite(command.sum()):
             raise ValueError('non-finite velocity command')
-        target = deadband(command, self._deadband_width) if self._any_deadband else command
+        target = deadband(command, self._deadband_width, self._f) if self._any_deadband else command
         constants = self._constants(dt)
         self._substep = h = constants[1]
         steady = True   # the (delayed) target is the same over the whole step, for every robot
@@ -344,7 +347,7 @@ class BatchPlant:
             if not steady:
                 target = self._commands.at(start + (k + 0.5) * h)
             end, mid = _rate_limited(self._set, target, max_delta, self._rate_limited,
-                                     self._all_rate_limited, self._any_rate_limited)
+                                     self._all_rate_limited, self._any_rate_limited, self._f)
             self._set = end
             sp = self._setpoints(mid)
             if self._all_ideal:

@@ -95,7 +95,12 @@ class DiffDrivePlant:
         self.params = p = params
         self._loop = loop_constants(p.inner_loop, p.wheel_inertia, p.velocity_time_constant, p.viscous_friction,
                                     p.coulomb_friction, p.pi_kp, p.pi_ki, p.max_torque)
+        self._f = self._loop.f
         self._ideal_loop = p.inner_loop == 'first_order' and p.velocity_time_constant == 0.0
+        # constant velocities over a step at a constant setpoint: one arc (unless _fast_path is off)
+        self._one_arc = self._ideal_loop and p.wheel_speed_noise == 0.0 and p.odom_delay == 0.0
+        self._wheel_limit, self._scale = p.max_wheel_speed, p.wheel_limit_mode == 'scale'
+        self._cache = {}
         self._maps = body_maps(p.wheel_radius, p.track_width, p.slip_left, p.slip_right, p.odom_scale_error,
                                p.odom_track_error)
         self._initial_pose = self._check_pose(initial_pose)
@@ -146,8 +151,8 @@ class DiffDrivePlant:
     def _wheel_setpoints(self, v: float, omega: float) -> Tuple[float, float]:
         p = self.params
         left, right = wheel_setpoints(v, omega, p.wheel_radius, p.track_width)
-        if p.max_wheel_speed > 0.0:
-            return limit_wheel_speeds(left, right, p.max_wheel_speed, p.wheel_limit_mode == 'scale')
+        if self._wheel_limit > 0.0:
+            return limit_wheel_speeds(left, right, self._wheel_limit, self._scale, self._f)
         return left, right
 
     def _body(self, left: float, right: float, row: int) -> Tuple[float, float]:
@@ -158,19 +163,32 @@ class DiffDrivePlant:
         if self._since_anchor >= REANCHOR:
             self._reanchor()
         self._since_anchor += 1
-        for i in (0, 1):
-            v, omega = wheels_to_body(mean_left, mean_right, self._maps, i)
-            self._pos[i], self._heading[i], self._yaw[i] = advance_arc(
-                self._pos[i], self._heading[i], self._yaw[i], v, omega, h)
+        pos, heading, yaw, maps, f = self._pos, self._heading, self._yaw, self._maps, self._f
+        v, omega = wheels_to_body(mean_left, mean_right, maps, 0)
+        pos[0], heading[0], yaw[0] = advance_arc(pos[0], heading[0], yaw[0], v, omega, h, f)
+        v, omega = wheels_to_body(mean_left, mean_right, maps, 1)
+        pos[1], heading[1], yaw[1] = advance_arc(pos[1], heading[1], yaw[1], v, omega, h, f)
         self._position[0] += mean_left * h
         self._position[1] += mean_right * h
 
     def _ideal_effort(self) -> None:
-        p = self.params
-        for i in (0, 1):
-            w = self._w[i]
-            self._effort[i] = p.coulomb_friction * (1.0 if w > 0.0 else (-1.0 if w < 0.0 else 0.0)) \
-                + p.viscous_friction * w
+        p, (left, right), sign = self.params, self._w, self._f.sign
+        self._effort = [p.coulomb_friction * sign(left) + p.viscous_friction * left,
+                        p.coulomb_friction * sign(right) + p.viscous_friction * right]
+
+    def _constants(self, dt: float) -> tuple:
+        """(substeps n, length h, wheel loop integrals, noise decay and kick, rate limits a_max h) of a
+        step dt, cached per dt."""
+        hit = self._cache.get(dt)
+        if hit is None:
+            p = self.params
+            n = max(1, math.ceil(dt / p.max_substep - 1e-9))
+            h = dt / n
+            decay, kick = (gauss_markov(h, p.wheel_speed_noise, p.wheel_noise_correlation_time)
+                           if p.wheel_speed_noise > 0.0 else (0.0, 0.0))
+            integrals = None if self._ideal_loop else exp_integrals(self._loop.a, h)
+            hit = self._cache[dt] = (n, h, integrals, decay, kick, p.accel_limit_v * h, p.accel_limit_omega * h)
+        return hit
 
     # ------------------------------------------------------------------ step
     def step(self, command: VelocityCommand, dt: float) -> None:
@@ -184,17 +202,16 @@ class DiffDrivePlant:
             raise ValueError(f'dt must be finite and > 0, got {dt!r}')
         p = self.params
         d_v, d_w = p.deadband_linear, p.deadband_angular
-        target = (deadband(v_cmd, d_v) if d_v > 0.0 else v_cmd,   # deadband(v, 0) is v
-                  deadband(omega_cmd, d_w) if d_w > 0.0 else omega_cmd)
-        n = max(1, math.ceil(dt / p.max_substep - 1e-9))
-        h = self._substep = dt / n
+        target = (deadband(v_cmd, d_v, self._f) if d_v > 0.0 else v_cmd,   # deadband(v, 0) is v
+                  deadband(omega_cmd, d_w, self._f) if d_w > 0.0 else omega_cmd)
+        constants = self._constants(dt)
+        h = self._substep = constants[1]
         varying = False
         if self._commands is not None:
             self._commands.push(self._clock.time, target)
             target = self._commands.at(self._clock.time + 0.5 * h)
             varying = self._commands.at(self._clock.time + dt - 0.5 * h) is not target
-        if (self._fast_path and self._ideal_loop and not varying and self._odometry is None
-                and p.wheel_speed_noise == 0.0
+        if (self._fast_path and self._one_arc and not varying
                 and (p.accel_limit_v <= 0.0 or self._set_v == target[0])
                 and (p.accel_limit_omega <= 0.0 or self._set_omega == target[1])):
             # constant velocities over the whole dt: one exact arc
@@ -202,55 +219,52 @@ class DiffDrivePlant:
             self._w = list(self._wheel_setpoints(*target))
             self._advance_poses(self._w[0], self._w[1], dt)
             self._ideal_effort()
-            self._clock.advance(dt)
-            return
-        self._substeps(target, n, h, varying)
+        else:
+            self._substeps(target, constants, varying)
         self._clock.advance(dt)
 
-    def _substeps(self, target: Tuple[float, float], n: int, h: float, varying: bool) -> None:
+    def _substeps(self, target: Tuple[float, float], constants: tuple, varying: bool) -> None:
         """n substeps of h: rate limit, wheel loop, disturbance, arcs, the dead-time lines."""
-        p = self.params
-        noisy = p.wheel_speed_noise > 0.0
-        if noisy:
-            decay, kick = gauss_markov(h, p.wheel_speed_noise, p.wheel_noise_correlation_time)
-        integrals = None if self._ideal_loop else exp_integrals(self._loop.a, h)
-        start = self._clock.time
+        n, h, integrals, decay, kick, max_dv, max_dw = constants
+        noisy = self.params.wheel_speed_noise > 0.0
+        if noisy:   # the step's draws at once: the same stream as two per substep
+            normals = self._rng_process.standard_normal(2 * n).tolist()
+        start, loop, w, integral = self._clock.time, self._loop, self._w, self._integral
         for k in range(n):
             if varying:
                 target = self._commands.at(start + (k + 0.5) * h)
-            sp = self._wheel_setpoints(*self._rate_limited_setpoint(target[0], target[1], h))
+            sp = self._wheel_setpoints(*self._rate_limited_setpoint(target[0], target[1], max_dv, max_dw))
             if self._ideal_loop:
-                means = list(sp)
-                self._w = list(self._wheel_setpoints(self._set_v, self._set_omega))
+                mean_left, mean_right = sp
+                w[0], w[1] = self._wheel_setpoints(self._set_v, self._set_omega)
                 self._ideal_effort()
             else:
-                means = [0.0, 0.0]
-                for i in (0, 1):
-                    self._w[i], means[i], self._integral[i], self._effort[i] = wheel_loop(
-                        self._loop, self._w[i], self._integral[i], sp[i], h, integrals)
+                effort = self._effort
+                w[0], mean_left, integral[0], effort[0] = wheel_loop(loop, w[0], integral[0], sp[0], h, integrals)
+                w[1], mean_right, integral[1], effort[1] = wheel_loop(loop, w[1], integral[1], sp[1], h, integrals)
             if noisy:
-                normals = self._rng_process.standard_normal(2).tolist()
-                for i in (0, 1):
-                    n0 = self._noise[i]
-                    n1 = n0 * decay + kick * normals[i]
-                    self._noise[i] = n1
-                    means[i] += 0.5 * (n0 + n1)
-            self._advance_poses(means[0], means[1], h)
+                noise = self._noise
+                n0, n1 = noise
+                noise[0] = n0 * decay + kick * normals[2 * k]
+                noise[1] = n1 * decay + kick * normals[2 * k + 1]
+                mean_left += 0.5 * (n0 + noise[0])
+                mean_right += 0.5 * (n1 + noise[1])
+            self._advance_poses(mean_left, mean_right, h)
             if self._odometry is not None:
                 self._odometry.push(start + (k + 1) * h, self._measured())
 
-    def _rate_limited_setpoint(self, target_v: float, target_omega: float, h: float) -> Tuple[float, float]:
-        """Body setpoint over one substep h: rate-limited towards the target; returns its mid-substep
-        value (v m/s, omega rad/s), keeps the end value."""
-        p = self.params
+    def _rate_limited_setpoint(self, target_v: float, target_omega: float, max_dv: float,
+                               max_dw: float) -> Tuple[float, float]:
+        """Body setpoint over one substep: rate-limited towards the target by at most ``max_dv``,
+        ``max_dw`` (a_max h); returns its mid-substep value (v m/s, omega rad/s), keeps the end value."""
         v0, w0 = self._set_v, self._set_omega
-        if p.accel_limit_v > 0.0:
-            v1 = rate_limit(v0, target_v, p.accel_limit_v * h)
+        if max_dv > 0.0:
+            v1 = rate_limit(v0, target_v, max_dv, self._f)
             v_mid = 0.5 * (v0 + v1)
         else:
             v1 = v_mid = target_v
-        if p.accel_limit_omega > 0.0:
-            w1 = rate_limit(w0, target_omega, p.accel_limit_omega * h)
+        if max_dw > 0.0:
+            w1 = rate_limit(w0, target_omega, max_dw, self._f)
             w_mid = 0.5 * (w0 + w1)
         else:
             w1 = w_mid = target_omega

@@ -20,36 +20,35 @@ wheel side) call these same functions in this order::
 A function picks ``math`` for plain floats and numpy for arrays
 (``nmr_controllers.laws.elementwise``), so the scalar plant keeps its speed
 and the batch plant its vectorisation, with the same floating-point result
-for the same numbers. Conditions are written as ``select`` (``where``) over
+for the same numbers. The functions on the plants' per-substep path take that
+namespace as ``f`` (each plant picks it once: ``LoopConstants.f``); the others
+pick it from their arguments, or take ``f`` optionally. Conditions are written as ``select`` (``where``) over
 both outcomes, so one body serves one robot and N. Units: m/s, rad/s for body velocities, rad/s for wheel
 speeds, m for r and b, s for h.
 """
 from __future__ import annotations
 
 import math
-from typing import NamedTuple
+from typing import NamedTuple, Sequence, Tuple
 
 import numpy as np
 
 from nmr_controllers.laws.elementwise import elementwise
-from nmr_msgs_util.geometry import wrap_angle
 
 
-def deadband(value, width):
+def deadband(value, width, f=None):
     """Body velocity deadband of seed 001, Sec. 7: ``value - width sign(value)`` if
     ``|value| > width`` else 0 (written sign(value) max(|value| - width, 0): the same
     floating-point result). ``width = 0`` returns ``value`` unchanged; a float for floats."""
-    f = elementwise(value, width)
+    f = f or elementwise(value, width)
     return f.sign(value) * f.maximum(abs(value) - width, 0.0)
 
 
-def rate_limit(current, target, max_delta):
+def rate_limit(current, target, max_delta, f=None):
     """``current`` moved towards ``target`` by at most ``max_delta`` (>= 0; inf jumps to the
     target): the acceleration limit with ``max_delta = a_max h``."""
-    delta = target - current
-    if isinstance(delta, float):   # one robot: no dispatch on the plant's hottest path
-        return current + max(-max_delta, min(max_delta, delta))
-    return current + np.minimum(np.maximum(delta, -max_delta), max_delta)
+    f = f or elementwise(current, target, max_delta)
+    return current + f.clip(target - current, max_delta)
 
 
 def wheel_setpoints(v, omega, r, b):
@@ -58,10 +57,10 @@ def wheel_setpoints(v, omega, r, b):
     return (v - half) / r, (v + half) / r
 
 
-def limit_wheel_speeds(left, right, limit, scale: bool):
+def limit_wheel_speeds(left, right, limit, scale: bool, f=None):
     """Motor limit |w| <= ``limit`` (> 0) on both wheel setpoints: ``scale`` (both by one
     factor, keeping the curvature omega/v) or clip each on its own."""
-    f = elementwise(left, right, limit)
+    f = f or elementwise(left, right, limit)
     if not scale:
         return f.clip(left, limit), f.clip(right, limit)
     factor = limit / f.maximum(f.maximum(abs(left), abs(right)), limit)   # 1 unless the peak > limit
@@ -69,10 +68,9 @@ def limit_wheel_speeds(left, right, limit, scale: bool):
 
 
 class BodyMaps(NamedTuple):
-    """Body velocities as linear maps of the wheel speeds, per row (0: ground truth, with slip;
-    1: odometry, with the calibration errors): v = v_left w_L + v_right w_R and
-    omega = omega_left w_L + omega_right w_R. Each field holds the two rows: a pair of floats,
-    or a (2, N) array for N robots."""
+    """Body velocities as linear maps of the wheel speeds: v = v_left w_L + v_right w_R and
+    omega = omega_left w_L + omega_right w_R; floats, (N,) arrays for N robots, or (2, N)
+    arrays for both rows of N robots at once."""
 
     v_left: object
     v_right: object
@@ -80,20 +78,21 @@ class BodyMaps(NamedTuple):
     omega_right: object
 
 
-def body_maps(r, b, slip_left, slip_right, odom_scale_error, odom_track_error) -> BodyMaps:
-    """``BodyMaps`` of wheel radius r (m), track b (m), slips and odometry errors (floats or (N,)):
-    truth uses (1 - slip) r and b, odometry r (1 + scale error) and b (1 + track error)."""
+def body_maps(r, b, slip_left, slip_right, odom_scale_error, odom_track_error) -> Tuple[BodyMaps, BodyMaps]:
+    """The rows (ground truth, with slip; odometry, with the calibration errors) of ``BodyMaps``
+    of wheel radius r (m), track b (m), slips and odometry errors (floats or (N,)): truth uses
+    (1 - slip) r and b, odometry r (1 + scale error) and b (1 + track error)."""
     r_left, r_right = r * (1.0 - slip_left), r * (1.0 - slip_right)
     r_odom, b_odom = r * (1.0 + odom_scale_error), b * (1.0 + odom_track_error)
-    return BodyMaps((0.5 * r_left, 0.5 * r_odom), (0.5 * r_right, 0.5 * r_odom),
-                    (-r_left / b, -r_odom / b_odom), (r_right / b, r_odom / b_odom))
+    return (BodyMaps(0.5 * r_left, 0.5 * r_right, -r_left / b, r_right / b),
+            BodyMaps(0.5 * r_odom, 0.5 * r_odom, -r_odom / b_odom, r_odom / b_odom))
 
 
-def wheels_to_body(left, right, maps: BodyMaps, row):
-    """(w_L, w_R) rad/s -> (v m/s, omega rad/s) through row ``row`` of ``maps`` (0 truth, 1 odometry;
-    ``slice(None)`` for both rows of (2, N) maps): v = r (w_R + w_L)/2, omega = r (w_R - w_L)/b."""
-    return (maps.v_left[row] * left + maps.v_right[row] * right,
-            maps.omega_left[row] * left + maps.omega_right[row] * right)
+def wheels_to_body(left, right, maps: Sequence[BodyMaps], row: int):
+    """(w_L, w_R) rad/s -> (v m/s, omega rad/s) through ``maps[row]`` (rows of ``body_maps``: 0 truth,
+    1 odometry; or one row of (2, N) maps for both): v = r (w_R + w_L)/2, omega = r (w_R - w_L)/b."""
+    v_left, v_right, omega_left, omega_right = maps[row]
+    return v_left * left + v_right * right, omega_left * left + omega_right * right
 
 
 def exp_integrals(a, h):
@@ -134,13 +133,14 @@ def gauss_markov(h, sigma, correlation_time):
             sigma * f.sqrt(-f.expm1(-2.0 * h / correlation_time)))
 
 
-def wheel_ode(w0, drive, a, friction, h, integrals=None, frictional=True):
+def wheel_ode(w0, drive, a, friction, h, integrals, frictional, f):
     """A wheel over h: dw/dt = drive - friction sign(w) - a w, with stiction (floats or arrays).
 
     ``drive`` (rad/s^2) = (loop stiffness w_sp + torque) / J, ``friction`` (rad/s^2, >= 0) =
     Coulomb torque / J, ``a`` (1/s) = (stiffness + viscous) / J; ``integrals`` =
-    ``exp_integrals(a, h)`` when the caller has them (cached per step length);
-    ``frictional = False`` promises friction = 0 everywhere (the plain linear ODE). A wheel
+    ``exp_integrals(a, h)`` (or None: computed here; callers cache them per step length);
+    ``frictional = False`` promises friction = 0 everywhere (the plain linear ODE); ``f`` the
+    ``elementwise`` namespace of the values. A wheel
     at rest stays there while |drive| <= friction; one that decelerates through zero stops
     at that instant t0 and starts again from rest for h - t0 if |drive| > friction (without
     friction that is the same ODE, so crossing needs no mask). Returns (w(h), the integral
@@ -149,7 +149,6 @@ def wheel_ode(w0, drive, a, friction, h, integrals=None, frictional=True):
     decay, phi1, phi2 = exp_integrals(a, h) if integrals is None else integrals
     if not frictional:
         return w0 * decay + drive * phi1, w0 * phi1 + drive * phi2
-    f = elementwise(w0, drive)
     at_rest = w0 == 0.0
     resting = f.any(at_rest)
     direction = f.select(at_rest, f.sign(drive), f.sign(w0)) if resting else f.sign(w0)
@@ -157,14 +156,14 @@ def wheel_ode(w0, drive, a, friction, h, integrals=None, frictional=True):
     w1, area = w0 * decay + alpha * phi1, w0 * phi1 + alpha * phi2
     crossed = w1 * direction < 0.0
     if f.any(crossed):
-        w1, area = _stop_at_zero(crossed, w0, drive, alpha, a, friction, h, w1, area)
+        w1, area = _stop_at_zero(crossed, w0, drive, alpha, a, friction, h, w1, area, f)
     if resting:
         held = at_rest & (abs(drive) <= friction)
         w1, area = f.select(held, 0.0, w1), f.select(held, 0.0, area)
     return w1, area
 
 
-def _stop_at_zero(crossed, w0, drive, alpha, a, friction, h, w1, area):
+def _stop_at_zero(crossed, w0, drive, alpha, a, friction, h, w1, area, f):
     """``wheel_ode`` for the wheels that decelerate through zero (``crossed``; on arrays only
     those are computed): stopped at t0, then from rest for h - t0 if the drive beats friction."""
     scalar = not isinstance(crossed, np.ndarray)
@@ -174,7 +173,6 @@ def _stop_at_zero(crossed, w0, drive, alpha, a, friction, h, w1, area):
         return value if scalar else np.broadcast_to(value, crossed.shape)[index]
 
     w0, drive, alpha, a, friction = pick(w0), pick(drive), pick(alpha), pick(a), pick(friction)
-    f = elementwise(w0)
     t0 = f.minimum(f.maximum(_zero_crossing(w0, alpha, a, f), 0.0), h)
     _, before = linear_ode(w0, alpha, a, t0)
     moves = abs(drive) > friction
@@ -196,11 +194,11 @@ def _zero_crossing(w0, alpha, a, f):
     return (-w0 / alpha) * f.select(small, 1.0 - 0.5 * x, f.log1p(safe_x) / safe_x)
 
 
-def pi_torque(error, integral, h, kp, ki, max_torque):
+def pi_torque(error, integral, h, kp, ki, max_torque, f):
     """The digital PI wheel loop's torque for one substep h: Kp e + Ki (integral + e h),
     saturated at ``max_torque`` (> 0; 0 = off) with conditional-integration anti-windup (a
-    saturated loop that would wind further keeps its integral). Returns (torque N m, integral)."""
-    f = elementwise(error, integral, max_torque)
+    saturated loop that would wind further keeps its integral); ``f`` the ``elementwise``
+    namespace of the values. Returns (torque N m, integral)."""
     grown = integral + error * h
     torque = kp * error + ki * grown
     saturated = (max_torque > 0.0) & (abs(torque) > max_torque)
@@ -212,6 +210,7 @@ def pi_torque(error, integral, h, kp, ki, max_torque):
 class LoopConstants(NamedTuple):
     """A wheel loop's rates, from PlantParams values (floats or per-robot arrays); see ``wheel_loop``."""
 
+    f: type               # the elementwise namespace of these values, and of the plant's state
     pi: bool              # 'pi' loop (else 'first_order')
     frictional: bool      # any Coulomb friction (else wheel_ode's plain linear ODE)
     stiffness: object     # N m s/rad: J / tau of the 'first_order' loop (0 for 'pi' and tau = 0)
@@ -231,7 +230,7 @@ def loop_constants(inner_loop: str, inertia, time_constant, viscous, coulomb, kp
     stiffness = 0.0 * inertia if pi else f.select(time_constant > 0.0, inertia / f.select(
         time_constant > 0.0, time_constant, 1.0), 0.0)
     frictional = bool(f.any(coulomb > 0.0))
-    return LoopConstants(pi, frictional, stiffness, stiffness / inertia, 1.0 / inertia, (stiffness + viscous) / inertia,
+    return LoopConstants(f, pi, frictional, stiffness, stiffness / inertia, 1.0 / inertia, (stiffness + viscous) / inertia,
                          coulomb / inertia, kp, ki, max_torque)
 
 
@@ -241,10 +240,10 @@ def wheel_loop(c: LoopConstants, w, integral, setpoint, h, integrals=None, effor
     returns (w(h), mean wheel speed over h, integral, drive torque N m; None unless
     ``effort``). ``integrals``: ``exp_integrals(c.a, h)``, if the caller caches it."""
     if c.pi:
-        torque, integral = pi_torque(setpoint - w, integral, h, c.kp, c.ki, c.max_torque)
-        w1, area = wheel_ode(w, torque * c.inverse_inertia, c.a, c.friction, h, integrals, c.frictional)
+        torque, integral = pi_torque(setpoint - w, integral, h, c.kp, c.ki, c.max_torque, c.f)
+        w1, area = wheel_ode(w, torque * c.inverse_inertia, c.a, c.friction, h, integrals, c.frictional, c.f)
     else:
-        w1, area = wheel_ode(w, c.drive_gain * setpoint, c.a, c.friction, h, integrals, c.frictional)
+        w1, area = wheel_ode(w, c.drive_gain * setpoint, c.a, c.friction, h, integrals, c.frictional, c.f)
         torque = c.stiffness * (setpoint - w1) if effort else None
     return w1, area * (1.0 / h), integral, torque
 
@@ -260,15 +259,14 @@ def unit_heading(yaw):
     return f.cos(yaw) + 1j * f.sin(yaw)
 
 
-def half_angle_rotation(half):
+def half_angle_rotation(half, f):
     """(sin(half)/half, cos(half) + i sin(half)) of half arc angles (floats or arrays).
 
     Polynomials while every |half| < 0.05 (first omitted term of the sinc
     series < 1.1e-16; cos = sqrt(1 - sin^2), exact to an ulp there): no libm
     call, which at 10,000 robots costs more than the rest of the arc.
-    Otherwise sin and cos.
+    Otherwise sin and cos. ``f``: the ``elementwise`` namespace of ``half``.
     """
-    f = elementwise(half)
     if f.all(abs(half) < 0.05):
         q = half * half
         sinc = 1.0 - q * (1.0 / 6.0 - q * (1.0 / 120.0 - q * (1.0 / 5040.0)))
@@ -278,12 +276,13 @@ def half_angle_rotation(half):
     return f.select(half != 0.0, sin / f.select(half != 0.0, half, 1.0), 1.0), f.cos(half) + 1j * sin
 
 
-def advance_arc(position, heading, yaw, v, omega, h):
+def advance_arc(position, heading, yaw, v, omega, h, f):
     """The exact arc at constant v (m/s), omega (rad/s) over h (s) from ``position`` (x + i y, m),
     ``heading`` (cos yaw + i sin yaw) and ``yaw`` (rad), in chord form (well conditioned at
     omega = 0): position += v h sinc(omega h/2) e^{i (yaw + omega h/2)}. Returns the new
-    (position, heading, yaw), yaw wrapped to [-pi, pi); floats or arrays."""
+    (position, heading, yaw), yaw wrapped to [-pi, pi); floats or arrays (``f``: their
+    ``elementwise`` namespace)."""
     half = omega * (0.5 * h)
-    sinc, rotation = half_angle_rotation(half)
+    sinc, rotation = half_angle_rotation(half, f)
     mid = heading * rotation
-    return position + (v * sinc * h) * mid, mid * rotation, wrap_angle(yaw + (half + half))
+    return position + (v * sinc * h) * mid, mid * rotation, f.wrap(yaw + (half + half))
