@@ -12,6 +12,7 @@ Conditions combine with ``&`` and ``|``, which mean the same on bools and bool a
 from __future__ import annotations
 
 import math
+import types
 
 import numpy as np
 
@@ -23,10 +24,11 @@ _COMMON = ('cos', 'sin', 'exp', 'expm1', 'log1p', 'sqrt', 'copysign')
 
 
 def _namespace(name: str, module, **own):
-    """A class of static functions: ``module``'s for the common names, ``own`` for the rest."""
-    functions = {common: getattr(module, common) for common in _COMMON}
-    functions.update(own)
-    return type(name, (), {key: staticmethod(f) for key, f in functions.items()})
+    """A namespace of functions: ``module``'s for the common names, ``own`` for the rest. It is a
+    module object: the interpreter looks its attributes up fastest (as ``math.sqrt``)."""
+    namespace = types.ModuleType(name)
+    namespace.__dict__.update({common: getattr(module, common) for common in _COMMON}, **own)
+    return namespace
 
 
 def _sign(value: float) -> float:

@@ -259,30 +259,27 @@ def unit_heading(yaw):
     return f.cos(yaw) + 1j * f.sin(yaw)
 
 
-def half_angle_rotation(half, f):
-    """(sin(half)/half, cos(half) + i sin(half)) of half arc angles (floats or arrays).
-
-    Polynomials while every |half| < 0.05 (first omitted term of the sinc
-    series < 1.1e-16; cos = sqrt(1 - sin^2), exact to an ulp there): no libm
-    call, which at 10,000 robots costs more than the rest of the arc.
-    Otherwise sin and cos. ``f``: the ``elementwise`` namespace of ``half``.
-    """
-    if f.all(abs(half) < 0.05):
-        q = half * half
-        sinc = 1.0 - q * (1.0 / 6.0 - q * (1.0 / 120.0 - q * (1.0 / 5040.0)))
-        sin = half * sinc
-        return sinc, f.sqrt(1.0 - sin * sin) + 1j * sin
-    sin = f.sin(half)
-    return f.select(half != 0.0, sin / f.select(half != 0.0, half, 1.0), 1.0), f.cos(half) + 1j * sin
-
-
 def advance_arc(position, heading, yaw, v, omega, h, f):
     """The exact arc at constant v (m/s), omega (rad/s) over h (s) from ``position`` (x + i y, m),
     ``heading`` (cos yaw + i sin yaw) and ``yaw`` (rad), in chord form (well conditioned at
     omega = 0): position += v h sinc(omega h/2) e^{i (yaw + omega h/2)}. Returns the new
     (position, heading, yaw), yaw wrapped to [-pi, pi); floats or arrays (``f``: their
-    ``elementwise`` namespace)."""
+    ``elementwise`` namespace).
+
+    The half-angle rotation cos(half) + i sin(half) and sinc(half) = sin(half)/half come from
+    polynomials while every |half| < 0.05 (first omitted term of the sinc series < 1.1e-16;
+    cos = sqrt(1 - sin^2), exact to an ulp there): no libm call, which at 10,000 robots costs
+    more than the rest of the arc. Otherwise from sin and cos.
+    """
     half = omega * (0.5 * h)
-    sinc, rotation = half_angle_rotation(half, f)
+    if f.all(abs(half) < 0.05):
+        q = half * half
+        sinc = 1.0 - q * (1.0 / 6.0 - q * (1.0 / 120.0 - q * (1.0 / 5040.0)))
+        sin = half * sinc
+        rotation = f.sqrt(1.0 - sin * sin) + 1j * sin
+    else:
+        sin = f.sin(half)
+        sinc = f.select(half != 0.0, sin / f.select(half != 0.0, half, 1.0), 1.0)
+        rotation = f.cos(half) + 1j * sin
     mid = heading * rotation
     return position + (v * sinc * h) * mid, mid * rotation, f.wrap(yaw + (half + half))
