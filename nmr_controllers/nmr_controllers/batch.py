@@ -28,7 +28,7 @@ from typing import Dict, Mapping, NamedTuple, Optional
 
 import numpy as np
 
-from nmr_msgs_util.geometry import to_robot_frame, wrap_angle
+from nmr_msgs_util.geometry import to_robot_frame, wrap_array
 
 
 class ReferenceStep(NamedTuple):
@@ -64,7 +64,7 @@ def frame_error(x, y, yaw, ref_x, ref_y, ref_yaw, cos_yaw=None, sin_yaw=None,
     if ref_cos is None:
         ref_cos, ref_sin = np.cos(ref_yaw), np.sin(ref_yaw)
     along_track, lateral = to_robot_frame(x - ref_x, y - ref_y, cos_yaw, sin_yaw)
-    return FrameError(along_track, lateral, wrap_angle(yaw - ref_yaw),
+    return FrameError(along_track, lateral, wrap_array(yaw - ref_yaw),
                       cos_yaw * ref_cos + sin_yaw * ref_sin, sin_yaw * ref_cos - cos_yaw * ref_sin)
 
 

@@ -5,7 +5,8 @@
 per call than numpy on scalars), numpy ones otherwise. Both give sign(0) = 0
 and sat(x) = x clipped to [-1, 1], clip(x, L) to [-L, L]; ``select(condition, a, b)`` is the
 conditional expression / ``numpy.where``; ``any``/``all(condition)`` reduce a condition to one bool;
-``wrap(angle)`` is ``nmr_msgs_util.geometry.wrap_angle`` to [-pi, pi) without its type test.
+``wrap(angle)`` is ``nmr_msgs_util.geometry.wrap_angle`` to [-pi, pi) without its type test;
+``peak(x)`` is max |x| (|x| of a float); ``complex(re, im)`` is re + i im.
 Conditions combine with ``&`` and ``|``, which mean the same on bools and bool arrays
 (``not``/``~`` do not: compare instead).
 """
@@ -56,6 +57,17 @@ def _array_clip(value, limit):
     return np.minimum(np.maximum(value, -limit), limit)
 
 
+def _array_peak(value) -> float:
+    return abs(value).max()
+
+
+def _array_complex(real, imag):
+    """real + i imag (real arrays of one shape): filled in place, without re + 1j * im's two complex passes."""
+    out = np.empty(real.shape, complex)
+    out.real, out.imag = real, imag
+    return out
+
+
 def _array_any(condition) -> bool:
     return bool(condition.any())   # the method: numpy.any's wrapper costs as much again
 
@@ -65,9 +77,11 @@ def _array_all(condition) -> bool:
 
 
 _Scalar = _namespace('Scalar', math, maximum=max, minimum=min, atan=math.atan, sign=_sign, sat=_sat, select=_select, clip=_clip,
-                     any=bool, all=bool, wrap=wrap_scalar)
+                     any=bool, all=bool, wrap=wrap_scalar,
+                     peak=abs, complex=complex)
 _Array = _namespace('Array', np, maximum=np.maximum, minimum=np.minimum, atan=np.arctan, sign=np.sign, select=np.where, sat=_array_sat,
-                    clip=_array_clip, any=_array_any, all=_array_all, wrap=wrap_array)
+                    clip=_array_clip, any=_array_any, all=_array_all, wrap=wrap_array,
+                    peak=_array_peak, complex=_array_complex)
 
 
 def elementwise(*values):

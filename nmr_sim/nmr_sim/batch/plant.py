@@ -109,9 +109,12 @@ def stack_params(params: Union[PlantParams, Sequence[PlantParams]], n: int | Non
     return out
 
 
-def _command(value, n: int) -> np.ndarray:
-    value = np.asarray(value, dtype=float)
-    return value if value.shape == (n,) else np.broadcast_to(value, (n,))
+def _rows(first, second, n: int) -> np.ndarray:
+    """The (2, N) array of rows ``first`` and ``second`` (each (N,) or a scalar): np.stack's result
+    at a fraction of its cost."""
+    out = np.empty((2, n))
+    out[0], out[1] = first, second
+    return out
 
 
 def _rate_limited(current, target, max_delta, mask, all_on: bool, any_on: bool, f):
@@ -227,11 +230,11 @@ class BatchPlant:
 
     def _setpoints(self, body):
         """Wheel setpoints (2, N) of body velocities (2, N) = (v, omega), with the motor limit."""
-        sp = np.stack(wheel_setpoints(body[0], body[1], self._radius, self._track))
+        sp = _rows(*wheel_setpoints(body[0], body[1], self._radius, self._track), self.n)
         if not self._any_wheel_limit:
             return sp
         with np.errstate(divide='ignore', invalid='ignore'):   # robots without a limit (0) are kept below
-            limited = np.stack(limit_wheel_speeds(sp[0], sp[1], self._wheel_limit, self.scale_mode, self._f))
+            limited = _rows(*limit_wheel_speeds(sp[0], sp[1], self._wheel_limit, self.scale_mode, self._f), self.n)
         return limited if self._all_wheel_limit else np.where(self._wheel_limit > 0.0, limited, sp)
 
     def _advance_poses(self, mean, h):
@@ -299,7 +302,7 @@ class BatchPlant:
         dt = float(dt)
         if not math.isfinite(dt) or dt <= 0.0:
             raise ValueError(f'dt must be finite and > 0, got {dt!r}')
-        command = np.stack((_command(v_cmd, self.n), _command(omega_cmd, self.n)))
+        command = _rows(v_cmd, omega_cmd, self.n)
         if not math.isfinite(command.sum()):
             raise ValueError('non-finite velocity command')
         target = deadband(command, self._deadband_width, self._f) if self._any_deadband else command

@@ -256,7 +256,7 @@ REANCHOR = 256
 def unit_heading(yaw):
     """cos(yaw) + i sin(yaw) (floats or arrays)."""
     f = elementwise(yaw)
-    return f.cos(yaw) + 1j * f.sin(yaw)
+    return f.complex(f.cos(yaw), f.sin(yaw))
 
 
 def advance_arc(position, heading, yaw, v, omega, h, f):
@@ -272,14 +272,14 @@ def advance_arc(position, heading, yaw, v, omega, h, f):
     more than the rest of the arc. Otherwise from sin and cos.
     """
     half = omega * (0.5 * h)
-    if f.all(abs(half) < 0.05):
+    if f.peak(half) < 0.05:
         q = half * half
         sinc = 1.0 - q * (1.0 / 6.0 - q * (1.0 / 120.0 - q * (1.0 / 5040.0)))
         sin = half * sinc
-        rotation = f.sqrt(1.0 - sin * sin) + 1j * sin
+        rotation = f.complex(f.sqrt(1.0 - sin * sin), sin)
     else:
         sin = f.sin(half)
         sinc = f.select(half != 0.0, sin / f.select(half != 0.0, half, 1.0), 1.0)
-        rotation = f.cos(half) + 1j * sin
+        rotation = f.complex(f.cos(half), sin)
     mid = heading * rotation
     return position + (v * sinc * h) * mid, mid * rotation, f.wrap(yaw + (half + half))
