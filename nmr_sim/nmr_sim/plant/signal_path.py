@@ -104,10 +104,14 @@ def exp_integrals(a, h):
             return math.exp(-x), _series1(x, h), _series2(x, h)
         phi1 = -math.expm1(-x) / a
         return math.exp(-x), phi1, (h - phi1) / a
-    series1, series2 = _series1(x, h), _series2(x, h)
+    small = x < 1e-3   # arrays: each branch only if some element takes it
+    if small.all():
+        return np.exp(-x), _series1(x, h), _series2(x, h)
     with np.errstate(divide='ignore', invalid='ignore'):
-        phi1 = np.where(x < 1e-3, series1, -np.expm1(-x) / a)
-        phi2 = np.where(x < 1e-3, series2, (h - phi1) / a)
+        phi1 = -np.expm1(-x) / a
+        phi2 = (h - phi1) / a
+    if small.any():
+        phi1, phi2 = np.where(small, _series1(x, h), phi1), np.where(small, _series2(x, h), phi2)
     return np.exp(-x), phi1, phi2
 
 
@@ -170,7 +174,14 @@ def _stop_at_zero(crossed, w0, drive, alpha, a, friction, h, w1, area, f):
     index = None if scalar else np.nonzero(crossed)
 
     def pick(value):
-        return value if scalar else np.broadcast_to(value, crossed.shape)[index]
+        shape = getattr(value, 'shape', ())
+        if scalar or shape == ():
+            return value
+        if shape == crossed.shape:
+            return value[index]
+        if shape == crossed.shape[1:]:   # one value per robot for both wheels
+            return value[index[1:]]
+        return np.broadcast_to(value, crossed.shape)[index]
 
     w0, drive, alpha, a, friction = pick(w0), pick(drive), pick(alpha), pick(a), pick(friction)
     t0 = f.minimum(f.maximum(_zero_crossing(w0, alpha, a, f), 0.0), h)
