@@ -109,6 +109,11 @@ def stack_params(params: Union[PlantParams, Sequence[PlantParams]], n: int | Non
     return out
 
 
+def _both(value: np.ndarray) -> np.ndarray:
+    """(N,) per-robot values as (2, N), one row per wheel."""
+    return np.stack((value, value))
+
+
 def _rows(first, second, n: int) -> np.ndarray:
     """The (2, N) array of rows ``first`` and ``second`` (each (N,) or a scalar): np.stack's result
     at a fraction of its cost."""
@@ -156,9 +161,11 @@ class BatchPlant:
         pose[:, 2] = (pose[:, 2] + math.pi) % (2.0 * math.pi) - math.pi   # as DiffDrivePlant
         self._initial_pose = pose
         self._seed = int(seed)
-        self._loop = loop_constants(p['inner_loop'], p['wheel_inertia'], p['velocity_time_constant'],
-                                    p['viscous_friction'], p['coulomb_friction'], p['pi_kp'], p['pi_ki'],
-                                    p['max_torque'])
+        # the wheel loops run on (2, N) arrays, rows (left, right): their constants per wheel (the
+        # same for both wheels of a robot), so that no step broadcasts (N,) over (2, N)
+        self._loop = loop_constants(p['inner_loop'], *(_both(p[name]) for name in (
+            'wheel_inertia', 'velocity_time_constant', 'viscous_friction', 'coulomb_friction', 'pi_kp', 'pi_ki',
+            'max_torque')))
         self._f = self._loop.f
         self._ideal = (p['velocity_time_constant'] == 0.0) & (p['inner_loop'] == 'first_order')
         self._all_ideal = bool(self._ideal.all())
@@ -223,7 +230,8 @@ class BatchPlant:
         if hit is None:
             n_sub = max(1, math.ceil(dt / self.max_substep - 1e-9))
             h = dt / n_sub
-            n_decay, kick = gauss_markov(h, self.p['wheel_speed_noise'], self.p['wheel_noise_correlation_time'])
+            n_decay, kick = gauss_markov(h, _both(self.p['wheel_speed_noise']),
+                                         _both(self.p['wheel_noise_correlation_time']))
             hit = (n_sub, h, exp_integrals(self._loop.a, h), n_decay, kick, self._accel_limit * h)
             self._cache[dt] = hit
         return hit
