@@ -107,11 +107,12 @@ def exp_integrals(a, h):
     small = x < 1e-3   # arrays: each branch only if some element takes it
     if small.all():
         return np.exp(-x), _series1(x, h), _series2(x, h)
-    with np.errstate(divide='ignore', invalid='ignore'):
+    if not small.any():   # then a > 0 everywhere: no division by zero
         phi1 = -np.expm1(-x) / a
-        phi2 = (h - phi1) / a
-    if small.any():
-        phi1, phi2 = np.where(small, _series1(x, h), phi1), np.where(small, _series2(x, h), phi2)
+        return np.exp(-x), phi1, (h - phi1) / a
+    with np.errstate(divide='ignore', invalid='ignore'):
+        phi1 = np.where(small, _series1(x, h), -np.expm1(-x) / a)
+        phi2 = np.where(small, _series2(x, h), (h - phi1) / a)
     return np.exp(-x), phi1, phi2
 
 
@@ -201,6 +202,8 @@ def _zero_crossing(w0, alpha, a, f):
     x = -a w0/alpha, written (-w0/alpha) log1p(x)/x, which tends to -w0/alpha as a -> 0."""
     x = -a * w0 / alpha
     small = abs(x) < 1e-9
+    if not f.any(small):
+        return (-w0 / alpha) * (f.log1p(x) / x)
     safe_x = f.select(small, 1.0, x)
     return (-w0 / alpha) * f.select(small, 1.0 - 0.5 * x, f.log1p(safe_x) / safe_x)
 
