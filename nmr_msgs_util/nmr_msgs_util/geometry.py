@@ -19,11 +19,16 @@ def wrap_angle(angle):
     """
     if isinstance(angle, (float, int)):
         return wrap_scalar(angle)
-    return wrap_array(np.asarray(angle, dtype=float))
+    return wrap_array(np.array(angle, dtype=float))   # a copy: never the caller's array
 
 
 def wrap_array(angle: np.ndarray) -> np.ndarray:
-    """``wrap_angle`` of a float array, without its conversion (the hot paths pass arrays)."""
+    """``wrap_angle`` of a float array, without its conversion (the hot paths pass arrays).
+
+    ``angle`` itself when every |angle| < 3 rad: the formula's floor is 0 there, so it would
+    return ``angle - 0.0``, the same numbers (and the check costs half the formula)."""
+    if np.abs(angle).max(initial=0.0) < 3.0:
+        return angle
     return angle - TWO_PI * np.floor((angle + math.pi) * (1.0 / TWO_PI))
 
 

@@ -58,7 +58,7 @@ def _array_clip(value, limit):
 
 
 def _array_peak(value) -> float:
-    return abs(value).max()
+    return np.abs(value).max(initial=0.0)   # 0 for no value
 
 
 def _array_complex(real, imag):
