@@ -151,8 +151,9 @@ class DiffDrivePlant:
     def _wheel_setpoints(self, v: float, omega: float) -> Tuple[float, float]:
         p = self.params
         left, right = wheel_setpoints(v, omega, p.wheel_radius, p.track_width)
-        if self._wheel_limit > 0.0:
-            return limit_wheel_speeds(left, right, self._wheel_limit, self._scale, self._f)
+        limit = self._wheel_limit
+        if limit > 0.0 and (abs(left) > limit or abs(right) > limit):   # else the limit changes nothing
+            return limit_wheel_speeds(left, right, limit, self._scale, self._f)
         return left, right
 
     def _body(self, left: float, right: float, row: int) -> Tuple[float, float]:
