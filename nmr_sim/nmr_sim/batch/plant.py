@@ -197,7 +197,7 @@ class BatchPlant:
         self._wheel_bound = _both(np.where(limited, self._wheel_limit, np.inf))   # (2, N), inf: no limit
         maps = body_maps(self._radius, self._track, p['slip_left'], p['slip_right'], p['odom_scale_error'],
                          p['odom_track_error'])
-        self._maps = maps   # rows (truth, odometry) of (N,) maps, and both rows as one of (2, N) maps:
+        self._maps = maps   # rows (truth, odometry) of (N,) maps; both rows at once as one row of (2, N) maps
         self._both_maps = (BodyMaps(*(np.stack(pair) for pair in zip(*maps))),)
 
     def reset(self, seed: int | None = None) -> None:

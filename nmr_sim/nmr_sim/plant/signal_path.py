@@ -22,9 +22,11 @@ A function picks ``math`` for plain floats and numpy for arrays
 and the batch plant its vectorisation, with the same floating-point result
 for the same numbers. The functions on the plants' per-substep path take that
 namespace as ``f`` (each plant picks it once: ``LoopConstants.f``); the others
-pick it from their arguments, or take ``f`` optionally. Conditions are written as ``select`` (``where``) over
-both outcomes, so one body serves one robot and N. Units: m/s, rad/s for body velocities, rad/s for wheel
-speeds, m for r and b, s for h.
+pick it from their arguments, or take ``f`` optionally. Conditions are written
+as ``select`` (``where``) over both outcomes, so one body serves one robot and
+N; on arrays, a branch no element takes is skipped where that gives the same
+numbers. Units: m/s, rad/s for body velocities, rad/s for wheel speeds, m for r
+and b, s for h.
 """
 from __future__ import annotations
 
