@@ -161,11 +161,9 @@ class BatchPlant:
         pose[:, 2] = (pose[:, 2] + math.pi) % (2.0 * math.pi) - math.pi   # as DiffDrivePlant
         self._initial_pose = pose
         self._seed = int(seed)
-        # the wheel loops run on (2, N) arrays, rows (left, right): their constants per wheel (the
-        # same for both wheels of a robot), so that no step broadcasts (N,) over (2, N)
-        self._loop = loop_constants(p['inner_loop'], *(_both(p[name]) for name in (
-            'wheel_inertia', 'velocity_time_constant', 'viscous_friction', 'coulomb_friction', 'pi_kp', 'pi_ki',
-            'max_torque')))
+        self._loop = loop_constants(p['inner_loop'], p['wheel_inertia'], p['velocity_time_constant'],
+                                    p['viscous_friction'], p['coulomb_friction'], p['pi_kp'], p['pi_ki'],
+                                    p['max_torque'])
         self._f = self._loop.f
         self._ideal = (p['velocity_time_constant'] == 0.0) & (p['inner_loop'] == 'first_order')
         self._all_ideal = bool(self._ideal.all())
@@ -231,8 +229,7 @@ class BatchPlant:
         if hit is None:
             n_sub = max(1, math.ceil(dt / self.max_substep - 1e-9))
             h = dt / n_sub
-            n_decay, kick = gauss_markov(h, _both(self.p['wheel_speed_noise']),
-                                         _both(self.p['wheel_noise_correlation_time']))
+            n_decay, kick = gauss_markov(h, self.p['wheel_speed_noise'], self.p['wheel_noise_correlation_time'])
             hit = (n_sub, h, exp_integrals(self._loop.a, h), n_decay, kick, self._accel_limit * h)
             self._cache[dt] = hit
         return hit
