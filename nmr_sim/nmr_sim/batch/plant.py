@@ -229,7 +229,9 @@ class BatchPlant:
         if hit is None:
             n_sub = max(1, math.ceil(dt / self.max_substep - 1e-9))
             h = dt / n_sub
-            n_decay, kick = gauss_markov(h, self.p['wheel_speed_noise'], self.p['wheel_noise_correlation_time'])
+            # per wheel (2, N), as the noise state: a (N,) factor broadcast over a transposed draw costs more
+            n_decay, kick = gauss_markov(h, _both(self.p['wheel_speed_noise']),
+                                         _both(self.p['wheel_noise_correlation_time']))
             hit = (n_sub, h, exp_integrals(self._loop.a, h), n_decay, kick, self._accel_limit * h)
             self._cache[dt] = hit
         return hit
