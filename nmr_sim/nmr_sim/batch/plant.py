@@ -161,9 +161,11 @@ class BatchPlant:
         pose[:, 2] = (pose[:, 2] + math.pi) % (2.0 * math.pi) - math.pi   # as DiffDrivePlant
         self._initial_pose = pose
         self._seed = int(seed)
-        self._loop = loop_constants(p['inner_loop'], p['wheel_inertia'], p['velocity_time_constant'],
-                                    p['viscous_friction'], p['coulomb_friction'], p['pi_kp'], p['pi_ki'],
-                                    p['max_torque'])
+        # per wheel (2, N), as the wheel state: no (N,) factor broadcast in the substep (-15 % for the
+        # wheel loop at 1,000 robots, +7 % at 10,000)
+        self._loop = loop_constants(p['inner_loop'], *(_both(p[name]) for name in (
+            'wheel_inertia', 'velocity_time_constant', 'viscous_friction', 'coulomb_friction', 'pi_kp', 'pi_ki',
+            'max_torque')))
         self._f = self._loop.f
         self._ideal = (p['velocity_time_constant'] == 0.0) & (p['inner_loop'] == 'first_order')
         self._all_ideal = bool(self._ideal.all())
