@@ -13,6 +13,7 @@ odometry's log times.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import List
 
 import numpy as np
 
@@ -21,7 +22,8 @@ import numpy as np
 class Experiment:
     """Arrays of one record, SI units: ``t`` (K+1,) odometry stamps from 0 (s); over interval k
     the command ``v_cmd``, ``omega_cmd`` (K,) (m/s, rad/s); at its end the odometry twist ``v``,
-    ``omega`` (K,). ``source`` names the record (a bag path)."""
+    ``omega`` (K,). ``source`` names the record (a bag path); samples before ``fit_from`` (s
+    after ``t[0]``) are simulated but not fitted."""
 
     t: np.ndarray
     v_cmd: np.ndarray
@@ -29,6 +31,12 @@ class Experiment:
     v: np.ndarray
     omega: np.ndarray
     source: str = ''
+    fit_from: float = 0.0
+
+    @property
+    def fitted(self) -> np.ndarray:
+        """Mask (K,) of the samples that are fitted."""
+        return self.t[1:] >= self.t[0] + self.fit_from - 1e-9
 
     @property
     def dt(self) -> np.ndarray:
@@ -67,3 +75,24 @@ def make_experiment(odom_stamp: np.ndarray, odom_v: np.ndarray, odom_omega: np.n
     t = stamp[keep] - stamp[keep][0]
     return Experiment(t, commands[:, 0], commands[:, 1], np.asarray(odom_v, dtype=float)[keep][1:],
                       np.asarray(odom_omega, dtype=float)[keep][1:], source)
+
+
+def pieces(e: Experiment, length: float, warmup: float) -> List[Experiment]:
+    """``e`` cut into pieces of ``length`` s, each but the first preceded by ``warmup`` s that
+    are simulated (from rest) but not fitted: the pieces run side by side as robots of one
+    batch, so a simulation loops over length + warmup s instead of the whole record. Exact for
+    the first piece; for the others the plant's state at the warm-up's start is taken as rest,
+    which it forgets within a few lags (and a dead time) of the warm-up. ``length`` <= 0: [e]."""
+    if length <= 0.0 or e.duration <= length + warmup:
+        return [e]
+    dt = float(np.median(e.dt))
+    step, lead = max(1, int(round(length / dt))), int(round(warmup / dt))
+    out = []
+    for start in range(0, len(e.v_cmd), step):
+        lo = max(0, start - lead)
+        hi = min(len(e.v_cmd), start + step)
+        keep = slice(lo, hi)
+        fit_from = max(e.fit_from - (e.t[lo] - e.t[0]), e.t[start] - e.t[lo])
+        out.append(Experiment(e.t[lo:hi + 1] - e.t[lo], e.v_cmd[keep], e.omega_cmd[keep], e.v[keep], e.omega[keep],
+                              e.source, fit_from))
+    return out

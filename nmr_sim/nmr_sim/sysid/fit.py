@@ -3,21 +3,20 @@
 For each model (``model.MODELS``) on the plant ``base`` (wheel radius,
 track width, inertia and substep fixed):
 
-1. start grid: one batch of candidates over the dead times from 0 to the
-   cross-correlation peak + ``GRID_MARGIN`` steps (multiples of the fit's
-   substep) times a few lags ('first_order': tau; 'pi': natural frequency
-   and damping of the loop, at the first-order fit's other values and dead
-   time), then (first order) one batch over the acceleration limits; limits
-   that start off stay off;
+1. start grid: the dead times from 0 to ``START_DELAYS`` (multiples of the
+   fit's substep) times a few lags ('first_order': tau; 'pi': natural
+   frequency and damping of the loop, at the first-order fit's other values
+   and dead time), then (first order) the acceleration limits at that; each
+   one batch (a dead time of whole steps is a shift of the output, see
+   ``simulate``); limits that start off stay off;
 2. ``scipy.optimize.least_squares`` (trust-region reflective, bounds >= 0)
    on the smooth coordinates at the best dead time;
-3. simplified (``_simplify``): acceleration limits switched off where that
-   fits better (the plant's rate limit is not continuous at 'off': a step
+3. ``_polish``: simpler plants (acceleration limits switched off where that
+   fits better: the plant's rate limit is not continuous at 'off', a step
    shorter than a substep still moves the setpoint by half of it in that
-   substep), a lag at its bound (under ``IDEAL_LAG``) tried as the ideal loop; least
-   squares again without them;
-4. dead time again on a grid of +-``REFINE`` substeps around it (one batch),
-   and least squares again, until the dead time stays.
+   substep; a lag at its bound, under ``IDEAL_LAG``, tried as the ideal loop)
+   and the dead time on +-``REFINE`` substeps by its Gauss-Newton profile
+   (one batch), least squares again, until neither changes.
 
 The dead time is the plant's ``command_delay``: the cmd -> odom delay a bag
 shows is command delay + odometry delay, and all of it is assigned to the
@@ -28,6 +27,7 @@ by ``PI_MARGIN``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
 from typing import Callable, Optional, Sequence
 
@@ -36,19 +36,19 @@ from scipy.optimize import least_squares
 
 from nmr_sim.plant import PlantParams
 
-from .starts import cross_correlation_delay, delay_grid, steady_deadband
-from .experiment import Experiment
+from .starts import delay_grid, limit_starts, steady_deadband
+from .experiment import Experiment, pieces
 from .model import LAG, MIN_LAG, Coordinate, coordinates, from_fields, to_fields
 from .objective import Objective
 from .simulate import simulate
 
-_HAS_DELAY = 'command_delay' in {f.name for f in dataclasses.fields(PlantParams)}  # TODO(identify): main's plant
 import os; _METHOD = os.environ.get('LSQ', 'dogbox'); _FTOL = float(os.environ.get('FTOL', '1e-4'))
-GRID_MARGIN = 10     # substeps above the cross-correlation peak in the start grid
-REFINE = 3           # substeps either side of the dead time in each refinement
+PIECE = 7.0          # s of record per piece of the fit's simulations
+WARMUP = 3.0         # s simulated before each piece but the first (the plant forgets its start)
+START_DELAYS = 1.0   # s: the start grid's dead times run from 0 to this
+REFINE = 10          # substeps either side of the dead time in each refinement
 PI_MARGIN = 0.1      # relative cost reduction that makes the PI model win
-TAUS = (MIN_LAG, 0.01, 0.02, 0.05, 0.1, 0.2, 0.4)   # s, first-order start grid
-LIMIT_STARTS = (0.0, 0.1, 0.3, 1.0, 3.0)            # s^2/m, s^2/rad: inverse acceleration limits tried
+TAUS = (MIN_LAG,) + tuple(0.005 * 1.6 ** np.arange(12))   # s, first-order start grid (5 ms .. 0.9 s)
 PI_GRID = [(wn, zeta) for wn in (2.0, 4.0, 8.0, 16.0, 32.0) for zeta in (0.3, 0.5, 0.7, 1.0)]
 LIMITS = ('accel_limit_v', 'accel_limit_omega')
 IDEAL_LAG = 1e-3     # s: a shorter first-order lag is tried as the ideal loop
@@ -79,14 +79,16 @@ class ModelFit:
 class Problem:
     """What every fit of a set of records shares: the records, the plant they are fitted on
     (``base``: wheel radius, track width, inertia, substep = the dead-time step; all else is
-    fitted or off), the moving axes, the skipped start (s) and the simulator
-    (``simulate``, or a ``pool``'s shared batch)."""
+    fitted or off), the moving axes, the simulator (``simulate``, or a ``pool``'s shared batch)
+    and how the records are cut for speed (``experiment.pieces``: ``piece`` s each after
+    ``warmup`` s; the result's figures come from the whole records)."""
 
     experiments: Sequence[Experiment]
     base: PlantParams
     excited: tuple
-    skip: float = 0.0
     simulator: Callable = simulate
+    piece: float = PIECE
+    warmup: float = WARMUP
 
     @property
     def inertia(self) -> float:
@@ -96,10 +98,16 @@ class Problem:
     def step(self) -> float:
         return self.base.max_substep
 
-    def objective(self, loop: str, coords: Sequence[Coordinate], delay: float) -> Objective:
+    @functools.cached_property
+    def pieces(self) -> list:
+        return [p for e in self.experiments for p in pieces(e, self.piece, self.warmup)]
+
+    def objective(self, loop: str, coords: Sequence[Coordinate], delay: float, whole: bool = False) -> Objective:
+        """The objective of a model at a dead time, on the pieces (or the ``whole`` records)."""
         base = dataclasses.replace(self.base, inner_loop=loop)
-        return Objective(coords, self.experiments, lambda c: self.simulator(base, c, self.experiments),
-                         self.inertia, self.skip, {'command_delay': delay} if _HAS_DELAY else {})
+        records = list(self.experiments) if whole else self.pieces
+        return Objective(coords, records, lambda c: self.simulator(base, c, records), self.inertia,
+                         {'command_delay': delay})
 
 
 def _least_squares(problem: Problem, loop: str, coords, x0: np.ndarray, delay: float) -> ModelFit:
@@ -116,10 +124,10 @@ def _least_squares(problem: Problem, loop: str, coords, x0: np.ndarray, delay: f
 
 
 def _best(objective: Objective, xs: np.ndarray, delays: np.ndarray):
-    """(x, dead time, cost) of the best of candidates xs (M, p) at dead times (M,), one batch."""
-    costs = objective.costs(xs, {'command_delay': delays} if _HAS_DELAY else None)
-    i = int(np.argmin(costs))
-    return xs[i], float(delays[i]), float(costs[i])
+    """(x, dead time, cost) of the best of candidates xs (M, p) at every dead time of ``delays`` (D,)."""
+    costs = objective.delay_costs(xs, np.atleast_1d(delays)).sum(axis=0)
+    i, j = np.unravel_index(int(np.argmin(costs)), costs.shape)
+    return xs[i], float(np.atleast_1d(delays)[j]), float(costs[i, j])
 
 
 def _simplifications(fit: ModelFit) -> list:
@@ -133,65 +141,62 @@ def _simplifications(fit: ModelFit) -> list:
     return options
 
 
-def _simplify(problem: Problem, fit: ModelFit) -> ModelFit:
-    """Least squares without the fields whose switching off does not raise the cost by more than
-    ``SIMPLER`` (relative): limits that fit worse than none (the plant's rate limit is not
-    continuous at 'off'), a lag too short to matter."""
-    options = _simplifications(fit)
-    if not options:
-        return fit
-    names = [c.field for c in fit.coords]
-    xs = np.repeat(fit.x[None], len(options), axis=0)
-    for row, off in zip(xs, options):
-        row[[names.index(n) for n in off]] = 0.0
-    costs = fit.objective.costs(xs, None)
-    accepted = [i for i, cost in enumerate(costs) if cost <= fit.cost * (1.0 + SIMPLER) + 1e-12]
-    if not accepted:
-        return fit
-    off = max((options[i] for i in accepted), key=len)
-    kept = [i for i, n in enumerate(names) if n not in off]
-    coords = [fit.coords[i] for i in kept]
-    return _least_squares(problem, fit.inner_loop, coords, fit.x[kept], fit.delay)
-
-
 def _polish(problem: Problem, fit: ModelFit, rounds: int = 3) -> ModelFit:
-    """``_simplify``, then the dead time on +-REFINE substeps around the
-    fit's and least squares again, until it stays."""
-    fit = _simplify(problem, fit)
-    for _ in range(rounds if _HAS_DELAY else 0):
+    """Rounds of one simulation each: the Gauss-Newton profile over dead times +-REFINE substeps
+    around the fit's, and the simplifications (``_simplifications``) at its dead time. A
+    simplification is taken when it raises the cost by at most ``SIMPLER`` (relative): limits that
+    fit worse than none (the plant's rate limit is not continuous at 'off'), a lag too short to
+    matter. Then least squares again at the best dead time, until neither changes."""
+    for _ in range(rounds):
+        options = _simplifications(fit)
+        names = [c.field for c in fit.coords]
+        xs = np.repeat(fit.x[None], len(options), axis=0)
+        for row, off in zip(xs, options):
+            row[[names.index(n) for n in off]] = 0.0
         delays = delay_grid(fit.delay, problem.step, REFINE, REFINE)
-        _, delay, _ = _best(fit.objective, np.tile(fit.x, (len(delays), 1)), delays)
-        if abs(delay - fit.delay) < 0.5 * problem.step:
+        costs, steps, simpler = fit.objective.delay_profile(fit.x, delays, xs)
+        here = int(np.argmin(np.abs(delays - fit.delay)))
+        accepted = [i for i in range(len(options)) if simpler[i, here] <= fit.cost * (1.0 + SIMPLER) + 1e-12]
+        off = max((options[i] for i in accepted), key=len) if accepted else []
+        best = int(np.argmin(costs))
+        if not off and best == here:
             break
-        fit = _least_squares(problem, fit.inner_loop, fit.coords, fit.x, delay)
+        kept = [i for i, n in enumerate(names) if n not in off]
+        x0 = fit.x + (steps[best] if best != here and not off else 0.0)
+        x0 = np.clip(x0, fit.objective.lower, fit.objective.upper)[kept]
+        fit = _least_squares(problem, fit.inner_loop, [fit.coords[i] for i in kept], x0, float(delays[best]))
     return fit
 
 
-def _start(problem: Problem, coords, delays: np.ndarray) -> tuple:
-    """First-order start (x, dead time): the best of every dead time x tau with the limits off,
-    then at that the best of every pair of limit inverses in ``LIMIT_STARTS`` (0: off), two
-    batches; deadbands from the held commands."""
-    deadbands = {'deadband_linear': 'v', 'deadband_angular': 'omega'}
-    start = np.array([steady_deadband(problem.experiments, deadbands[c.field]) if c.field in deadbands else 0.0
-                      if c.field in LIMITS else c.start for c in coords])
-    xs = np.repeat(start[None], len(TAUS) * len(delays), axis=0)
-    xs[:, 0] = np.repeat(TAUS, len(delays))
-    objective = problem.objective('first_order', coords, 0.0)
-    x0, delay, _ = _best(objective, xs, np.tile(delays, len(TAUS)))
+def _start(problem: Problem, coords) -> tuple:
+    """First-order start (x, dead time): every tau x dead time in [0, ``START_DELAYS``] x the
+    acceleration limits of ``starts.limit_starts``, the same limit index on both axes: each axis
+    costs little of the other's limit, so each axis keeps its own best limit. One batch."""
+    axis = {'deadband_linear': 'v', 'deadband_angular': 'omega', 'accel_limit_v': 'v', 'accel_limit_omega': 'omega'}
+    start = np.array([steady_deadband(problem.experiments, axis[c.field]) if c.field.startswith('deadband')
+                      else c.start for c in coords])
     limits = [i for i, c in enumerate(coords) if c.field in LIMITS]
-    pairs = np.array(np.meshgrid(*[LIMIT_STARTS] * len(limits))).reshape(len(limits), -1).T
-    xs = np.repeat(x0[None], len(pairs), axis=0)
-    xs[:, limits] = pairs
-    x0, _, _ = _best(objective, xs, np.full(len(xs), delay))
-    return x0, delay
+    grids = [limit_starts(problem.experiments, axis[coords[i].field]) for i in limits]
+    levels = max([len(g) for g in grids] + [1])
+    xs = np.repeat(start[None], len(TAUS) * levels, axis=0)
+    xs[:, 0] = np.repeat(TAUS, levels)
+    for i, grid in zip(limits, grids):
+        xs[:, i] = np.tile(np.resize(grid, levels), len(TAUS))
+    delays = delay_grid(0.0, problem.step, 0, int(round(START_DELAYS / problem.step)))
+    costs = problem.objective('first_order', coords, 0.0).delay_costs(xs, delays).reshape(2, len(TAUS), levels, -1)
+    per_axis = costs.min(axis=2)                                 # (2, tau, delay): each axis' best limit
+    t, d = np.unravel_index(int(np.argmin(per_axis.sum(axis=0))), per_axis.shape[1:])
+    x0 = xs[t * levels].copy()
+    for i, c in zip(limits, [coords[i] for i in limits]):
+        row = 0 if c.field == 'accel_limit_v' else 1
+        x0[i] = xs[t * levels + int(np.argmin(costs[row, t, :, d])), i]
+    return x0, float(delays[d])
 
 
 def fit_first_order(problem: Problem) -> ModelFit:
     """Start (``_start``), least squares on the limits that start on, ``_polish``."""
     coords = coordinates('first_order', problem.excited)
-    peak = cross_correlation_delay(problem.experiments) if _HAS_DELAY else 0.0
-    delays = delay_grid(0.0, problem.step, 0, int(round(peak / problem.step)) + GRID_MARGIN) if _HAS_DELAY else np.zeros(1)
-    x0, delay = _start(problem, coords, delays)
+    x0, delay = _start(problem, coords)
     kept = [i for i, c in enumerate(coords) if c.field not in LIMITS or x0[i] > 0.0]
     coords = [coords[i] for i in kept]
     return _polish(problem, _least_squares(problem, 'first_order', coords, x0[kept], delay))
@@ -205,7 +210,7 @@ def fit_pi(problem: Problem, first: ModelFit) -> Optional[ModelFit]:
     shared = from_fields(coords[2:], first.fields, problem.inertia)
     viscous = first.fields.get('viscous_friction', 0.0) / problem.inertia
     xs = np.array([[max(2.0 * zeta * wn - viscous, 0.0), wn * wn, *shared] for wn, zeta in PI_GRID])
-    x0, delay, cost = _best(problem.objective('pi', coords, first.delay), xs, np.full(len(xs), first.delay))
+    x0, delay, cost = _best(problem.objective('pi', coords, first.delay), xs, first.delay)
     if cost >= first.cost:
         return None
     return _polish(problem, _least_squares(problem, 'pi', coords, x0, delay))

@@ -3,7 +3,7 @@
 The residual of a candidate is, per record and axis, (simulated - measured)
 odometry twist times the axis weight 1/s_axis, s_axis the standard
 deviation of the measured axis over all records (m/s, rad/s: the two axes
-count alike), after ``skip`` s of each record. ``residual(x)`` simulates
+count alike), on each record's fitted samples (``Experiment.fit_from``). ``residual(x)`` simulates
 x and its central finite-difference neighbours x +- h_i e_i (forward at the
 lower bound) as 2p + 1 robots of one batch and keeps the Jacobian for
 ``jacobian(x)``, so scipy's ``least_squares`` pays one simulation per
@@ -17,7 +17,7 @@ import numpy as np
 
 from .experiment import Experiment
 from .model import Coordinate, to_fields
-from .simulate import Candidates, Prediction
+from .simulate import Candidates, Prediction, shifted, whole_steps
 
 Evaluate = Callable[[Candidates], List[Prediction]]
 STEP = 0.01          # relative finite-difference step (of |x|, at least a tenth of the coordinate's scale)
@@ -29,13 +29,13 @@ class Objective:
     docstring. ``evaluate(candidates)`` returns the records' predictions of candidate field arrays."""
 
     def __init__(self, coords: Sequence[Coordinate], experiments: Sequence[Experiment], evaluate: Evaluate,
-                 inertia: float, skip: float = 0.0, fixed: Optional[Dict[str, float]] = None):
+                 inertia: float, fixed: Optional[Dict[str, float]] = None):
         self.coords = tuple(coords)
         self.experiments = list(experiments)
         self.evaluate = evaluate
         self.inertia = inertia
         self.fixed = dict(fixed or {})
-        self.masks = [e.t[1:] >= e.t[0] + skip for e in self.experiments]
+        self.masks = [e.fitted for e in self.experiments]
         self.measured = {axis: np.concatenate([getattr(e, axis)[m] for e, m in zip(self.experiments, self.masks)])
                          for axis in ('v', 'omega')}
         self.size = sum(len(values) for values in self.measured.values())
@@ -58,28 +58,86 @@ class Objective:
     def simulated(self, x: np.ndarray, varied: Optional[Candidates] = None) -> Dict[str, np.ndarray]:
         """Per axis the simulated odometry of candidates x (M, p) on the kept samples, (M, n_axis)."""
         self.evaluations += 1
-        predictions = self.evaluate(self.candidates(x, varied))
+        return self._kept(self.evaluate(self.candidates(x, varied)))
+
+    def _kept(self, predictions, shifts=None) -> Dict[str, np.ndarray]:
+        """Per axis the kept samples (M, n_axis) of per-record predictions, each record shifted by
+        ``shifts`` (per record, samples) if given."""
+        if shifts is not None:
+            predictions = [tuple(shifted(a, np.full(len(a), s)) for a in p) for p, s in zip(predictions, shifts)]
         return {axis: np.concatenate([p[i][:, m] for p, m in zip(predictions, self.masks)], axis=1)
                 for i, axis in enumerate(('v', 'omega'))}
 
     def residuals(self, simulated: Dict[str, np.ndarray]) -> np.ndarray:
-        """Weighted residual vectors (M, n) of simulated axes (M, n_axis)."""
+        """Weighted residual vectors (M, n) of simulated axes (M, n_axis): v samples, then omega."""
         return np.concatenate([(simulated[a] - self.measured[a]) * self.weight[a] for a in ('v', 'omega')], axis=1)
+
+    def delay_costs(self, x: np.ndarray, delays: np.ndarray) -> np.ndarray:
+        """Per axis the cost (2, M, D) of candidates x (M, p) at each dead time of ``delays`` (D,).
+        On records with a uniform step that every dead time divides, one simulation: the dead
+        time's steps shift the output (see ``simulate``); otherwise one per dead time."""
+        x = np.atleast_2d(x)
+        split = len(self.measured['v'])
+        return np.stack([np.stack((np.sum(r[:, :split] ** 2, axis=1), np.sum(r[:, split:] ** 2, axis=1)))
+                         for r in self._shifted_residuals(x, np.atleast_1d(delays))], axis=2)
+
+    def _stencil(self, x: np.ndarray) -> tuple:
+        """x and its finite-difference neighbours (2p + 1 at most, rows), and how to difference them."""
+        h = STEP * np.maximum(np.abs(x), 0.1 * self.scales)
+        backward = x - h >= self.lower
+        eye = np.diag(h)
+        return np.vstack((x[None], x + eye, (x - eye)[backward])), backward, np.where(backward, 2.0 * h, h)
+
+    @staticmethod
+    def _difference(r: np.ndarray, backward: np.ndarray, span: np.ndarray) -> tuple:
+        """(residual (n,), Jacobian (n, p)) of the stencil's residual rows."""
+        p = len(span)
+        minus = np.tile(r[0], (p, 1))
+        minus[backward] = r[1 + p:]
+        return r[0], ((r[1:1 + p] - minus) / span[:, None]).T
 
     def _evaluate_with_jacobian(self, x: np.ndarray) -> tuple:
         key = x.tobytes()
         if key not in self._cache:
-            h = STEP * np.maximum(np.abs(x), 0.1 * self.scales)
-            backward = x - h >= self.lower
-            eye = np.diag(h)
-            points = np.vstack((x[None], x + eye, (x - eye)[backward]))
-            r = self.residuals(self.simulated(points))
-            plus = r[1:1 + len(x)]
-            minus = np.tile(r[0], (len(x), 1))
-            minus[backward] = r[1 + len(x):]
-            span = np.where(backward, 2.0 * h, h)
-            self._cache = {key: (r[0], ((plus - minus) / span[:, None]).T)}
+            points, backward, span = self._stencil(x)
+            self._cache = {key: self._difference(self.residuals(self.simulated(points)), backward, span)}
         return self._cache[key]
+
+    def delay_profile(self, x: np.ndarray, delays: np.ndarray, others: Optional[np.ndarray] = None) -> tuple:
+        """For each dead time of ``delays`` (D,) the Gauss-Newton prediction of the best cost over
+        the coordinates (dead time and lag trade off: a grid at fixed x would stay put) and the
+        step to it, and the costs of the candidates ``others`` (E, p) at each dead time:
+        (costs (D,), steps (D, p), other costs (E, D)). One simulation on uniform records."""
+        stencil, backward, span = self._stencil(x)
+        others = np.zeros((0, len(x))) if others is None else np.atleast_2d(others)
+        costs, steps, other_costs = [], [], []
+        for r in self._shifted_residuals(np.vstack((stencil, others)), delays):
+            r0, jacobian = self._difference(r[:len(stencil)], backward, span)
+            step, *_ = np.linalg.lstsq(jacobian, -r0, rcond=None)
+            costs.append(float(np.sum((r0 + jacobian @ step) ** 2)))
+            steps.append(step)
+            other_costs.append(np.sum(r[len(stencil):] ** 2, axis=1))
+        return np.array(costs), np.array(steps), np.array(other_costs).T
+
+    def _shifted_residuals(self, x: np.ndarray, delays: np.ndarray):
+        """Weighted residuals (M, n) of candidates x (M, p) at each dead time, one per yield. On
+        uniform records a dead time is whole steps (a shift of the output, see ``simulate``) plus
+        a remainder: one simulation of x per distinct remainder."""
+        steps = [e.uniform_dt() for e in self.experiments]
+        if None in steps or len(set(steps)) > 1:
+            for delay in delays:
+                yield self.residuals(self.simulated(x, {'command_delay': np.full(len(x), delay)}))
+            return
+        whole = whole_steps(delays, steps[0])
+        remainders, which = np.unique(np.round(delays - whole * steps[0], 9), return_inverse=True)
+        self.evaluations += 1
+        m = len(x)
+        predictions = self.evaluate(self.candidates(np.tile(x, (len(remainders), 1)),
+                                                    {'command_delay': np.repeat(remainders, m)}))
+        for j in range(len(delays)):
+            rows = slice(which[j] * m, (which[j] + 1) * m)
+            part = [(v[rows], omega[rows]) for v, omega in predictions]
+            yield self.residuals(self._kept(part, [whole[j]] * len(part)))
 
     def residual(self, x: np.ndarray) -> np.ndarray:
         return self._evaluate_with_jacobian(np.asarray(x, dtype=float))[0]

@@ -32,16 +32,36 @@ def _count(candidates: Candidates) -> int:
     return len(next(iter(candidates.values()))) if candidates else 1
 
 
+def whole_steps(delay: np.ndarray, step: float) -> np.ndarray:
+    """How many whole steps of ``step`` s each dead time (s) holds (a rounding error under 1 ns is not a step short)."""
+    return np.floor(np.asarray(delay, dtype=float) / step + 1e-9).astype(int)
+
+
+def shifted(values: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    """Each row of (N, K) ``values`` ``steps`` (N,) samples later, at rest (0) before."""
+    k = np.arange(values.shape[1])[None, :] - steps[:, None]
+    return np.where(k >= 0, np.take_along_axis(values, np.maximum(k, 0), axis=1), 0.0)
+
+
 def _run(base: PlantParams, candidates: Candidates, dt: np.ndarray, v_cmd: np.ndarray,
          omega_cmd: np.ndarray) -> Prediction:
-    """Robots of one batch: commands (N, K) over steps dt (K,); odometry twist (N, K) at each step's end."""
+    """Robots of one batch: commands (N, K) over steps dt (K,); odometry twist (N, K) at each step's end.
+
+    On a uniform step the whole steps of each robot's ``command_delay`` are a shift of its output
+    (the robot starts at rest, and the delay line holds rest before the first command): the plant
+    runs only the remainder, so equal remainders keep its delay line shared."""
     n, steps = v_cmd.shape
+    shift = np.zeros(n, dtype=int)
+    if 'command_delay' in candidates and np.ptp(dt) == 0.0:
+        delay = np.broadcast_to(candidates['command_delay'], (n,))
+        shift = whole_steps(delay, dt[0])
+        candidates = {**candidates, 'command_delay': np.maximum(delay - shift * dt[0], 0.0)}
     plant = BatchPlant(base, n, **candidates, wheel_speed_noise=0.0)
     v, omega = np.empty((n, steps)), np.empty((n, steps))
     for k in range(steps):
         plant.step(v_cmd[:, k], omega_cmd[:, k], dt[k])
         v[:, k], omega[:, k] = plant.odom_v, plant.odom_omega
-    return v, omega
+    return (shifted(v, shift), shifted(omega, shift)) if shift.any() else (v, omega)
 
 
 def _run_blocks(blocks: Sequence[Tuple[PlantParams, Candidates, Experiment]]) -> List[Prediction]:

@@ -1,13 +1,9 @@
-"""Start values from the records: the dead time by cross-correlation (and its grids), the
-deadbands from held commands.
+"""Start values from the records, without simulating: the dead-time grid, deadbands from
+held commands, acceleration limits from the commands' own rates.
 
-The cross-correlation of the command's changes with the odometry's changes
-(per axis, summed over the axes that move) peaks at the dead time for a
-lag-type loop and a little later for a slower or rate-limited one, so it
-bounds the grid the fit searches from above: every multiple of the fit's
-substep from 0 to that peak plus a margin. A deadband shows as the
-shortfall of the settled odometry behind a held command (Coulomb friction
-adds its own; the fit separates them).
+A deadband shows as the shortfall of the settled odometry behind a held command
+(Coulomb friction adds its own; the fit separates them). A plant's acceleration limit
+is seen only where it is below the rate the commands themselves change at.
 """
 from __future__ import annotations
 
@@ -18,22 +14,7 @@ import numpy as np
 from .experiment import Experiment
 
 MAX_DEAD_TIME = 2.0   # s, PlantParams.command_delay's upper limit
-
-
-def cross_correlation_delay(experiments: Sequence[Experiment], max_delay: float = MAX_DEAD_TIME) -> float:
-    """The lag (s) at which the command changes best predict the odometry changes."""
-    dt = float(np.median(np.concatenate([e.dt for e in experiments])))
-    lags = np.arange(int(round(max_delay / dt)) + 1)
-    score = np.zeros(len(lags))
-    for e in experiments:
-        for command, measured in ((e.v_cmd, e.v), (e.omega_cmd, e.omega)):
-            du, dy = np.diff(command), np.diff(measured)
-            norm = np.linalg.norm(du) * np.linalg.norm(dy)
-            if norm == 0.0:
-                continue
-            for i, lag in enumerate(lags[lags < len(du)]):
-                score[i] += np.dot(du[:len(du) - lag], dy[lag:]) / norm
-    return float(lags[int(np.argmax(score))] * dt)
+LIMIT_FRACTIONS = (0.25, 0.5, 0.75, 0.95)   # of the commands' own rate: acceleration limits tried
 
 
 def delay_grid(centre: float, step: float, below: int, above: int, max_delay: float = MAX_DEAD_TIME) -> np.ndarray:
@@ -55,3 +36,13 @@ def steady_deadband(experiments: Sequence[Experiment], axis: str, hold: float = 
         shortfall.append((np.abs(command) - np.abs(measured))[moving])
     values = np.concatenate(shortfall)
     return float(max(np.median(values), 0.0)) if len(values) else 0.0
+
+
+def limit_starts(experiments: Sequence[Experiment], axis: str) -> np.ndarray:
+    """Inverse acceleration limits (s^2/m or s^2/rad; 0 = off) to start from: off, and fractions
+    of the fastest rate (99th percentile of |du/dt|) the axis' commands change at."""
+    rates = np.concatenate([np.abs(np.diff(getattr(e, f'{axis}_cmd'))) / e.dt[1:] for e in experiments])
+    rates = rates[rates > 0.0]
+    if not len(rates):
+        return np.zeros(1)
+    return np.concatenate(([0.0], 1.0 / (np.percentile(rates, 99) * np.array(LIMIT_FRACTIONS))))
