@@ -7,22 +7,32 @@ Sections (each figure with a ratio against a baseline measured in the same run):
   batch              robot-steps/s of ``nmr_sim.batch`` closed loops, every batch law, N = 1,000
                      and 10,000 on the MART path (baseline: the same law's per-step core loop)
   Monte Carlo        1,000 MART runs with randomised plants, per controller (ratio: to the 1 s target)
+  dask               Monte Carlo (4,000 MART runs of one law) and a 4,000-point sweep, --workers 2
+                     (a warm LocalCluster) against one process: the speed-up (best of 3), and the
+                     cluster's start-up
   lockstep DDS       plant + reference + geometric tracker + recorder as processes; steps/s from
                      the recorder's wall-clock log times, first to last step (start-up excluded)
                      (baseline: the same closed loop on the cores, no DDS)
   play pacing        arrival-gap spread of a 100 Hz topic live and played back from its bag
   real time          period jitter of ground_truth at 100 Hz, at the recorder (subscriber) and from
                      the header stamps (publisher); highest rate sustained without missed steps
-  fleet              N namespaced lockstep robots, each on its own clock  (baseline: N = 1)
+  fleet              N namespaced lockstep robots, each on its own clock, found through the
+                     fleet's own Fast DDS discovery server (baseline: N = 1)
+  tune               every batch law tuned on harsh + MART (``tune`` defaults: 1,000 evaluations x 8
+                     plant draws): evaluations per CPU second (ratio: 1,000 evaluations' CPU time
+                     to the 10-minute mark), default vs tuned max error after 5 s, odometry and
+                     truth (ratio: default / tuned); full bench only, about 4 CPU minutes per law
 
 Timings are wall-clock on a shared machine: other processes make them noisy.
 ``--quick`` runs a reduced set (about a minute); the default takes about 6 minutes (the
-20-robot fleet alone about 3.5).
+20-robot fleet alone about 3.5) plus the tune section (about 16 CPU minutes; ``--no-tune`` skips it).
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
+import io
 import json
 import os
 import shutil
@@ -40,11 +50,14 @@ from nmr_msgs_util.errors import NmrError
 from nmr_msgs_util.types import ReferenceSample, RobotState, VelocityCommand
 from nmr_sim.batch import BATCH_LAWS, BatchPlant, batch_law, monte_carlo, summarise_batch
 from nmr_sim.core_loop import run_closed_loop
-from nmr_sim.studies.fleet import cross_talk_problems, run_fleet
+from nmr_sim.studies.distributed import ChunkRunner
+from nmr_sim.studies.fleet import OWN_SERVER, SIMPLE, cross_talk_problems, run_fleet
+from nmr_sim.studies.sweep import main as sweep_main
 from nmr_sim.plant import PRESETS, DiffDrivePlant, params_from_preset
 from nmr_sim.reference import make_reference
 from nmr_sim.studies.process_runner import NodeSpec, ProcessGroup, allocate_domain
 from nmr_sim.studies.scenario import Scenario
+from nmr_sim.studies.tune import build_parser as tune_parser, run as tune_run
 
 
 
@@ -168,6 +181,77 @@ def bench_monte_carlo(t: Table, quick: bool):
     return mc
 
 
+def _sweep_wall(args, out: Path) -> float:
+    """Seconds the sweep's chunks took (its own ``wall_s``: no cluster start-up, no file writing)."""
+    with contextlib.redirect_stdout(io.StringIO()):
+        if sweep_main(args + ['--out', str(out), '--quiet', '--no-plots']) != 0:
+            raise NmrError('the benchmark sweep failed')
+    return json.loads((out / 'results.json').read_text())['wall_s']
+
+
+def bench_distributed(t: Table, work: Path, quick: bool):
+    """Monte Carlo and a sweep in one process against ``--workers 2`` (a LocalCluster, warm: started
+    before the clock and reused, as a --scheduler cluster or an iterative study reuses it); best of 3
+    (quick: of 1) of each, alternating; the cluster's start-up separately."""
+    runs, duration, repeat = (2000, 10.0, 1) if quick else (4000, None, 3)
+    law = ['geometric_tracker']
+    points = '2000' if quick else '4000'
+    args = ['--random', points, '--vary', 'k_x=1:8', '--vary', 'deadband_linear=0:0.05',
+            '--vary', 'wheel_speed_noise=0.01:0.1', '--trajectory', 'mart', '--preset', 'mart_like',
+            '--controllers', 'geometric_tracker', '--duration', '10' if quick else '30', '--window', '5']
+    load = os.getloadavg()
+    started = time.perf_counter()
+    with ChunkRunner(workers=2) as runner:
+        start_up = time.perf_counter() - started
+        # warm-up: every worker imports the simulator (a cluster that is reused has done so)
+        monte_carlo(runs=1000, controllers=law, duration=0.5, runner=runner, chunk_size=500)
+        times = {k: [] for k in ('mc1', 'mc2', 'sw1', 'sw2', 'cpu1', 'cpu2')}
+        for _ in range(repeat):
+            cpu = time.process_time()
+            times['mc1'].append(monte_carlo(runs=runs, controllers=law, duration=duration)['execution']['wall_s'])
+            times['cpu1'].append(time.process_time() - cpu)
+            e = monte_carlo(runs=runs, controllers=law, duration=duration, runner=runner)['execution']
+            times['mc2'].append(e['wall_s'])
+            times['cpu2'].append(max(e['chunk_cpu_s']))   # one chunk per worker
+            times['sw1'].append(_sweep_wall(args, work / 'sweep1'))
+            times['sw2'].append(_sweep_wall(args + ['--scheduler', runner.address], work / 'sweep2'))
+    best = {k: min(v) for k, v in times.items()}
+    detail = {'times_s': times, 'start_up_s': start_up, 'load_average_before': load,
+              'load_average_after': os.getloadavg()}
+    label = f'{runs} MART runs ({law[0]}, {"10" if quick else "30"} s)'
+    t.add('dask', f'Monte Carlo {label}: 1 process', best['mc1'], 's', 1.0, 'itself', detail=detail)
+    t.add('dask', '  --workers 2 (warm LocalCluster)', best['mc2'], 's', best['mc1'] / best['mc2'],
+          '1 process (speed-up)', key='dask/monte_carlo', target='>= 1.8 x')
+    t.add('dask', '  CPU s: 1 process / the busier worker', f'{best["cpu1"]:.2f}/{best["cpu2"]:.2f}', 's',
+          best['cpu1'] / best['cpu2'], 'the speed-up CPU time allows')
+    t.add('dask', f'sweep, {points} random points: 1 process', best['sw1'], 's', 1.0, 'itself')
+    t.add('dask', '  --workers 2 (warm LocalCluster)', best['sw2'], 's', best['sw1'] / best['sw2'],
+          '1 process (speed-up)', key='dask/sweep', target='>= 1.8 x')
+    t.add('dask', '  LocalCluster start-up (2 workers)', start_up, 's', None, '')
+    t.add('dask', '  Monte Carlo incl. start-up', best['mc2'] + start_up, 's',
+          best['mc1'] / (best['mc2'] + start_up), '1 process (speed-up)')
+    t.add('dask', '  load average before / after', f'{load[0]:.2f}/{detail["load_average_after"][0]:.2f}', '')
+
+
+def bench_tune(t: Table, work: Path, evaluations: int):
+    """``tune`` of every batch law on harsh + MART: speed and default vs tuned (its table on stderr)."""
+    records = {}
+    for name in BATCH_LAWS:
+        argv = ['--preset', 'harsh', '--controller', name, '--trajectory', 'mart', '--evaluations',
+                str(evaluations), '-o', str(work / f'tune_{name}.yaml'), '--quiet']
+        with contextlib.redirect_stdout(sys.stderr):
+            record = tune_run(tune_parser().parse_args(argv))
+        records[name] = record
+        rate = record['evaluations_per_cpu_s']
+        t.add('tune', f'{name}: {record["evaluations"]} evaluations x 8 draws', rate, 'evaluations/CPU s',
+              (1000 / rate) / 600.0, '1,000 evaluations / 10 min', key=f'tune/{name}')
+        for error in ('odometry', 'truth'):
+            default, tuned = (max(record['figures'][k][error]['max']) for k in ('default', 'tuned'))
+            t.add('tune', f'  worst max {error} error, default / tuned', f'{1000 * default:.1f}/{1000 * tuned:.1f}',
+                  'mm', default / tuned, 'default / tuned', key=f'tune/{name}/{error}')
+    return records
+
+
 # ---------------------------------------------------------------- DDS
 def bench_lockstep(t: Table, work: Path, quick: bool):
     duration = 20.0 if quick else 40.0
@@ -285,28 +369,41 @@ def _guarded(t: Table, section: str, run) -> None:
         t.add(section, 'FAILED: ' + first[:44], float('nan'), '', None, str(exc)[-200:].replace('\n', ' '))
 
 
-def bench_fleet(t: Table, work: Path, sizes, duration: float, base_rate=None):
+def bench_fleet(t: Table, work: Path, sizes, duration: float, base=None, discovery: str = OWN_SERVER):
+    """N robots through the fleet's own discovery server (or ``discovery``), each figure with
+    its ratio to N = 1 of the same run (``base``: its row, else the first size's); the fleet's
+    CPU per step and what it gives on free cores (other users' load does not count in it);
+    memory, UDP traffic and the load average."""
     scaling = []
     for n in sizes:
         scenario = Scenario(controller='geometric_tracker', trajectory='circle', preset='paper_deadband',
                             lockstep=True, rate=100.0, duration=duration)
         with allocate_domain() as domain:
-            started = time.monotonic()
-            result = run_fleet(n, scenario, domain, work / f'fleet{n}', timeout=120.0 + 30.0 * n)
+            result = run_fleet(n, scenario, domain, work / f'fleet{n}', timeout=120.0 + 30.0 * n, discovery=discovery)
         problems = cross_talk_problems(result)
-        agg = result['aggregate_steps_per_s']
-        base_rate = base_rate or agg
-        scaling.append({'robots': n, 'aggregate_steps_per_s': agg,
-                        'per_robot_mean': result['per_robot_steps_per_s_mean'],
-                        'per_robot_min': result['per_robot_steps_per_s_min'],
-                        'wall_s': time.monotonic() - started, 'processes': 4 * n,
-                        'cross_talk': problems})
-        t.add('fleet', f'N = {n:>2} ({4 * n} processes), all robots', agg, 'steps/s', agg / base_rate, 'N = 1')
+        agg, cpu_bound = result['aggregate_steps_per_s'], result['cpu_bound_steps_per_s']
+        row = {'robots': n, 'processes': result['processes'], 'discovery': result['discovery'],
+               'aggregate_steps_per_s': agg, 'cpu_ms_per_step': result['cpu_ms_per_step'],
+               'cpu_bound_steps_per_s': cpu_bound, 'per_robot_mean': result['per_robot_steps_per_s_mean'],
+               'per_robot_min': result['per_robot_steps_per_s_min'], 'wall_s': result['wall_s'],
+               'cross_talk': problems, 'plants_stopped_after_done': result['plants_stopped_after_done'],
+               **{k: result[k] for k in ('cpu_s_by_process', 'peak_pss_mb', 'min_mem_available_mb',
+                                         'host_busy_cores', 'udp', 'load_average_start', 'load_average_end')}}
+        scaling.append(row)
+        base = base or row
+        how = 'server' if result['discovery']['ROS_DISCOVERY_SERVER'] else 'simple'
+        t.add('fleet', f'N = {n:>2} ({result["processes"]} processes, {how}), all robots', agg, 'steps/s',
+              agg / base['aggregate_steps_per_s'], 'N = 1')
+        t.add('fleet', f'N = {n:>2}, CPU {result["cpu_ms_per_step"]:.1f} ms/step: on free cores', cpu_bound, 'steps/s',
+              cpu_bound / base['cpu_bound_steps_per_s'], 'N = 1')
         t.add('fleet', f'N = {n:>2}, per robot (mean / min)',
               f'{result["per_robot_steps_per_s_mean"]:.0f}/{result["per_robot_steps_per_s_min"]:.0f}', 'steps/s')
-        stopped = len(result.get('plants_stopped_after_done', []))
+        stopped = len(result['plants_stopped_after_done'])
         t.add('fleet', f'N = {n:>2}, cross-talk / wall incl. start-up / hung plants',
-              f'{"none" if not problems else len(problems)} / {time.monotonic() - started:.0f} s / {stopped}', '')
+              f'{"none" if not problems else len(problems)} / {result["wall_s"]:.0f} s / {stopped}', '')
+        t.add('fleet', f'N = {n:>2}, peak PSS / UDP datagrams / load avg',
+              f'{result["peak_pss_mb"]:.0f} MB / {result["udp"]["OutDatagrams"] / 1e3:.0f} k / '
+              f'{result["load_average_start"][0]:.1f}', '')
     return scaling
 
 
@@ -314,8 +411,15 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('--quick', action='store_true', help='reduced set, about a minute')
     parser.add_argument('--no-dds', action='store_true', help='cores and batch only (no node processes)')
-    parser.add_argument('--fleet', default=None, help='comma-separated fleet sizes (default 1,5,10,20; quick 1,3); 20 robots = 80 processes take about 3.5 minutes')
+    parser.add_argument('--no-dask', action='store_true', help='skip the dask section (one process vs --workers 2)')
+    parser.add_argument('--only-dask', action='store_true', help='the dask section alone')
+    parser.add_argument('--fleet', default=None, help='comma-separated fleet sizes (default 1,5,10,20; quick 1,3; '
+                        'add 50 for 201 processes); every size through its own Fast DDS discovery server')
     parser.add_argument('--fleet-duration', type=float, default=None, help='simulated s per fleet robot')
+    parser.add_argument('--fleet-simple-discovery', action='store_true',
+                        help='fleets with simple discovery instead of a discovery server (the comparison)')
+    parser.add_argument('--no-tune', action='store_true', help='skip the tune section (about 16 CPU minutes)')
+    parser.add_argument('--tune-evaluations', type=int, default=1000, help='candidate evaluations per law in the tune section')
     parser.add_argument('--json', default=None, help='also write all figures to this JSON file')
     parser.add_argument('--keep', default=None, help='keep bags and logs in this directory')
     opts = parser.parse_args(argv)
@@ -334,11 +438,16 @@ def main(argv=None) -> int:
     extra = {}
     try:
         print('running benchmarks ...', file=sys.stderr)
-        bench_controllers(t, opts.quick)
-        bench_plants(t, opts.quick)
-        bench_batch(t, opts.quick)
-        extra['monte_carlo'] = bench_monte_carlo(t, opts.quick)
-        if not opts.no_dds:
+        if not opts.only_dask:
+            bench_controllers(t, opts.quick)
+            bench_plants(t, opts.quick)
+            bench_batch(t, opts.quick)
+            extra['monte_carlo'] = bench_monte_carlo(t, opts.quick)
+            if not (opts.quick or opts.no_tune):
+                extra['tune'] = bench_tune(t, work, opts.tune_evaluations)
+        if not opts.no_dask:
+            _guarded(t, 'dask', lambda: bench_distributed(t, work, opts.quick))
+        if not opts.no_dds and not opts.only_dask:
             for section, run in (('lockstep DDS', lambda: bench_lockstep(t, work, opts.quick)),
                                  ('real time', lambda: bench_real_time(t, work, opts.quick)),
                                  ('play pacing', lambda: bench_play_pacing(t, work, opts.quick))):
@@ -346,9 +455,8 @@ def main(argv=None) -> int:
             extra['fleet'] = []
             for n in sizes:
                 _guarded(t, 'fleet', lambda n=n: extra['fleet'].extend(
-                    bench_fleet(t, work, [n], fleet_duration, base_rate=extra.get('fleet_base'))))
-                if extra['fleet'] and 'fleet_base' not in extra:
-                    extra['fleet_base'] = extra['fleet'][0]['aggregate_steps_per_s']
+                    bench_fleet(t, work, [n], fleet_duration, base=(extra['fleet'] or [None])[0],
+                                discovery=SIMPLE if opts.fleet_simple_discovery else OWN_SERVER)))
     finally:
         if not opts.keep:
             shutil.rmtree(work, ignore_errors=True)

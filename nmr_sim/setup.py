@@ -29,6 +29,7 @@ setup(
             'monte_carlo = nmr_sim.studies.monte_carlo:main',
             'reproduce = nmr_sim.studies.reproduce:main',
             'excite = nmr_sim.excite_node:main',
+            'tune = nmr_sim.studies.tune:main',
         ],
     },
 )
