@@ -384,3 +384,11 @@ class BatchPlant:
     odom_x = property(lambda self: self._odometry_now()[0])
     odom_y = property(lambda self: self._odometry_now()[1])
     odom_yaw = property(lambda self: self._odometry_now()[2])
+
+    def odometry_twist(self):
+        """(odom_v m/s, odom_omega rad/s), each (N,): the odometry's velocities, as they were
+        ``odom_delay`` ago (one read, for a caller that needs both every step)."""
+        if self._odometry is None:
+            return self._body(False)
+        m = self._odometry_now()
+        return m[6], m[5]

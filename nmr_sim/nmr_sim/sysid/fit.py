@@ -20,9 +20,8 @@ track width, inertia and substep fixed):
 
 The dead time is the plant's ``command_delay``: the cmd -> odom delay a bag
 shows is command delay + odometry delay, and all of it is assigned to the
-command side (``odom_delay`` = 0). The PI model is fitted only when its start
-grid already beats the first-order fit, and kept only when it lowers the cost
-by ``PI_MARGIN``.
+command side (``odom_delay`` = 0). The PI model is fitted unless the
+first-order fit is exact, and kept only when it lowers the cost by ``PI_MARGIN``.
 """
 from __future__ import annotations
 
@@ -42,10 +41,12 @@ from .model import LAG, MIN_LAG, Coordinate, coordinates, from_fields, to_fields
 from .objective import Objective
 from .simulate import simulate
 
-import os; _METHOD = os.environ.get('LSQ', 'dogbox'); _FTOL = float(os.environ.get('FTOL', '1e-4'))
+METHOD = 'dogbox'    # scipy least_squares: bounded, and robust to the rank-deficient Jacobian of an inactive limit
+TOLERANCE = 1e-4     # ftol and xtol of least_squares
 PIECE = 7.0          # s of record per piece of the fit's simulations
 WARMUP = 3.0         # s simulated before each piece but the first (the plant forgets its start)
 START_DELAYS = 1.0   # s: the start grid's dead times run from 0 to this
+START_STRIDE = 4     # substeps between the start grid's dead times (``_polish`` refines by one)
 REFINE = 10          # substeps either side of the dead time in each refinement
 PI_MARGIN = 0.1      # relative cost reduction that makes the PI model win
 TAUS = (MIN_LAG,) + tuple(0.005 * 1.6 ** np.arange(12))   # s, first-order start grid (5 ms .. 0.9 s)
@@ -54,6 +55,7 @@ LIMITS = ('accel_limit_v', 'accel_limit_omega')
 IDEAL_LAG = 1e-3     # s: a shorter first-order lag is tried as the ideal loop
 EXACT = 1e-5         # weighted RMS residual of a perfect fit (the records' own rounding)
 SIMPLER = 1e-3       # relative cost a simpler plant may add and still be chosen
+SIGNIFICANCE = 4.0   # residual variances per parameter a simpler plant may add (see _allowance)
 
 
 @dataclass(frozen=True)
@@ -110,6 +112,12 @@ class Problem:
                          {'command_delay': delay})
 
 
+def start_delays(step: float) -> np.ndarray:
+    """The start grid's dead times (s): every ``START_STRIDE`` substeps from 0 to ``START_DELAYS``."""
+    stride = START_STRIDE * step
+    return delay_grid(0.0, stride, 0, int(round(START_DELAYS / stride)))
+
+
 def _least_squares(problem: Problem, loop: str, coords, x0: np.ndarray, delay: float) -> ModelFit:
     objective = problem.objective(loop, coords, delay)
     floor = 0.5 * EXACT ** 2 * objective.size
@@ -118,8 +126,8 @@ def _least_squares(problem: Problem, loop: str, coords, x0: np.ndarray, delay: f
         if intermediate_result.cost < floor:
             raise StopIteration
     bounds = (objective.lower, objective.upper)
-    result = least_squares(objective.residual, np.clip(x0, *bounds), jac=objective.jacobian, bounds=bounds, x_scale=objective.scales, method=_METHOD,
-                           ftol=_FTOL, xtol=_FTOL, max_nfev=40, callback=exact)
+    result = least_squares(objective.residual, np.clip(x0, *bounds), jac=objective.jacobian, bounds=bounds, x_scale=objective.scales, method=METHOD,
+                           ftol=TOLERANCE, xtol=TOLERANCE, max_nfev=40, callback=exact)
     return ModelFit(loop, tuple(coords), result.x, delay, float(2.0 * result.cost), objective)
 
 
@@ -136,15 +144,27 @@ def _simplifications(fit: ModelFit) -> list:
     names = {c.field for c in fit.coords}
     present = [n for n in LIMITS if n in names]
     options = [[n] for n in present] + ([present] if len(present) > 1 else [])
-    if fit.inner_loop == 'first_order' and fit.fields[LAG] < IDEAL_LAG:
+    if LAG in names and fit.fields[LAG] < IDEAL_LAG:
         options += [[LAG, 'coulomb_friction', 'viscous_friction'] + o for o in [[]] + options]
     return options
+
+
+def _allowance(fit: ModelFit, removed: int) -> float:
+    """The cost a plant with ``removed`` fewer parameters may add and still be chosen:
+    ``SIMPLER`` of the cost, or ``SIGNIFICANCE`` residual variances per parameter, the variance
+    inflated by (1 + rho)/(1 - rho) for the residuals' lag-1 correlation rho (the wheel-speed
+    disturbance is coloured: fewer independent samples than residuals). A limit that only
+    fits the noise better does not stay."""
+    r = fit.objective.residual(fit.x)
+    rho = float(np.clip(np.corrcoef(r[:-1], r[1:])[0, 1], 0.0, 0.99)) if np.std(r) > 0.0 else 0.0
+    variance = fit.cost / max(len(r) - len(fit.x), 1) * (1.0 + rho) / (1.0 - rho)
+    return max(SIMPLER * fit.cost, SIGNIFICANCE * removed * variance)
 
 
 def _polish(problem: Problem, fit: ModelFit, rounds: int = 3) -> ModelFit:
     """Rounds of one simulation each: the Gauss-Newton profile over dead times +-REFINE substeps
     around the fit's, and the simplifications (``_simplifications``) at its dead time. A
-    simplification is taken when it raises the cost by at most ``SIMPLER`` (relative): limits that
+    simplification is taken when it raises the cost by at most ``_allowance``: limits that
     fit worse than none (the plant's rate limit is not continuous at 'off'), a lag too short to
     matter. Then least squares again at the best dead time, until neither changes."""
     for _ in range(rounds):
@@ -154,9 +174,10 @@ def _polish(problem: Problem, fit: ModelFit, rounds: int = 3) -> ModelFit:
         for row, off in zip(xs, options):
             row[[names.index(n) for n in off]] = 0.0
         delays = delay_grid(fit.delay, problem.step, REFINE, REFINE)
-        costs, steps, simpler = fit.objective.delay_profile(fit.x, delays, xs)
+        free = np.array([[n not in off for n in names] for off in options], dtype=bool).reshape(len(options), len(names))
+        costs, steps, simpler = fit.objective.delay_profile(fit.x, delays, xs, free)
         here = int(np.argmin(np.abs(delays - fit.delay)))
-        accepted = [i for i in range(len(options)) if simpler[i, here] <= fit.cost * (1.0 + SIMPLER) + 1e-12]
+        accepted = [i for i, o in enumerate(options) if simpler[i, here] <= fit.cost + _allowance(fit, len(o)) + 1e-12]
         off = max((options[i] for i in accepted), key=len) if accepted else []
         best = int(np.argmin(costs))
         if not off and best == here:
@@ -182,7 +203,7 @@ def _start(problem: Problem, coords) -> tuple:
     xs[:, 0] = np.repeat(TAUS, levels)
     for i, grid in zip(limits, grids):
         xs[:, i] = np.tile(np.resize(grid, levels), len(TAUS))
-    delays = delay_grid(0.0, problem.step, 0, int(round(START_DELAYS / problem.step)))
+    delays = start_delays(problem.step)
     costs = problem.objective('first_order', coords, 0.0).delay_costs(xs, delays).reshape(2, len(TAUS), levels, -1)
     per_axis = costs.min(axis=2)                                 # (2, tau, delay): each axis' best limit
     t, d = np.unravel_index(int(np.argmin(per_axis.sum(axis=0))), per_axis.shape[1:])
@@ -203,16 +224,18 @@ def fit_first_order(problem: Problem) -> ModelFit:
 
 
 def fit_pi(problem: Problem, first: ModelFit) -> Optional[ModelFit]:
-    """The PI model from the first-order fit's friction, deadbands, limits and dead time, or None
-    when no start point of its grid fits better than the first-order model."""
+    """The PI model started from the first-order fit's friction, deadbands, limits and odometry
+    gains, at the best point of its (natural frequency, damping) x dead-time grid; None when the
+    first-order fit is already exact (noise-free records of a first-order plant)."""
     off = [n for n in LIMITS if n not in {c.field for c in first.coords}]
     coords = coordinates('pi', problem.excited, off=off)
     shared = from_fields(coords[2:], first.fields, problem.inertia)
     viscous = first.fields.get('viscous_friction', 0.0) / problem.inertia
     xs = np.array([[max(2.0 * zeta * wn - viscous, 0.0), wn * wn, *shared] for wn, zeta in PI_GRID])
-    x0, delay, cost = _best(problem.objective('pi', coords, first.delay), xs, first.delay)
-    if cost >= first.cost:
+    if first.cost < 0.5 * EXACT ** 2 * first.objective.size:
         return None
+    delays = start_delays(problem.step)
+    x0, delay, _ = _best(problem.objective('pi', coords, first.delay), xs, delays)
     return _polish(problem, _least_squares(problem, 'pi', coords, x0, delay))
 
 

@@ -78,21 +78,26 @@ _LIMITS = (
     Coordinate('accel_limit_v', 'inverse', 0.5, 0.5, 100.0, 'v'),
     Coordinate('accel_limit_omega', 'inverse', 0.2, 0.25, 100.0, 'omega'),
 )
+_SCALE = Coordinate('odom_scale_error', 'plain', 0.01, 0.0, 0.5, 'v', lower=-0.5)
 MODELS: Dict[str, Tuple[Coordinate, ...]] = {
     'first_order': (Coordinate(LAG, 'plain', 0.1, 0.1, 10.0, lower=MIN_LAG),
                     Coordinate('coulomb_friction', 'per_lag', 0.05, 0.0, 10.0),
-                    Coordinate('viscous_friction', 'per_lag', 0.02, 0.0, 10.0)) + _LIMITS,
+                    Coordinate('viscous_friction', 'per_lag', 0.02, 0.0, 10.0),
+                    Coordinate('odom_track_error', 'plain', 0.01, 0.0, 0.5, 'both', lower=-0.5)) + _LIMITS,
     'pi': (Coordinate('pi_kp', 'per_inertia', 10.0, 10.0, 1e4),
            Coordinate('pi_ki', 'per_inertia', 50.0, 25.0, 1e6),
            Coordinate('coulomb_friction', 'per_inertia', 1.0, 0.1, 1e3),
-           Coordinate('viscous_friction', 'per_inertia', 0.2, 0.02, 1e3)) + _LIMITS,
+           Coordinate('viscous_friction', 'per_inertia', 0.2, 0.02, 1e3),
+           _SCALE, Coordinate('odom_track_error', 'plain', 0.01, 0.0, 0.5, 'omega', lower=-0.5)) + _LIMITS,
 }
 
 
 def coordinates(inner_loop: str, excited: Sequence[str], off: Sequence[str] = ()) -> Tuple[Coordinate, ...]:
     """The coordinates of a model that the excited command axes ('v', 'omega') make identifiable,
     without the fields in ``off`` (limits switched off)."""
-    return tuple(c for c in MODELS[inner_loop] if (c.axis is None or c.axis in excited) and c.field not in off)
+    def identifiable(c: Coordinate) -> bool:
+        return c.axis is None or c.axis in excited or (c.axis == 'both' and {'v', 'omega'} <= set(excited))
+    return tuple(c for c in MODELS[inner_loop] if identifiable(c) and c.field not in off)
 
 
 def to_fields(coords: Sequence[Coordinate], x: np.ndarray, inertia: float) -> Dict[str, np.ndarray]:

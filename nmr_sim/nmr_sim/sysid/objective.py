@@ -4,10 +4,11 @@ The residual of a candidate is, per record and axis, (simulated - measured)
 odometry twist times the axis weight 1/s_axis, s_axis the standard
 deviation of the measured axis over all records (m/s, rad/s: the two axes
 count alike), on each record's fitted samples (``Experiment.fit_from``). ``residual(x)`` simulates
-x and its central finite-difference neighbours x +- h_i e_i (forward at the
-lower bound) as 2p + 1 robots of one batch and keeps the Jacobian for
+x and its forward finite-difference neighbours x + h_i e_i (backward at the
+upper bound) as p + 1 robots of one batch and keeps the Jacobian for
 ``jacobian(x)``, so scipy's ``least_squares`` pays one simulation per
-evaluation.
+evaluation (forward rather than central differences: half the robots, and
+Gauss-Newton steps need no more).
 """
 from __future__ import annotations
 
@@ -22,6 +23,8 @@ from .simulate import Candidates, Prediction, shifted, whole_steps
 Evaluate = Callable[[Candidates], List[Prediction]]
 STEP = 0.01          # relative finite-difference step (of |x|, at least a tenth of the coordinate's scale)
 SCALE_FLOOR = 1e-3   # m/s, rad/s: weight floor of an axis that hardly moves
+DIVERGED = 1e3       # m/s, rad/s: a simulated speed beyond this is a diverged candidate (an unstable
+                     # digital PI loop): clipped, so its cost is large but finite
 
 
 class Objective:
@@ -70,7 +73,8 @@ class Objective:
 
     def residuals(self, simulated: Dict[str, np.ndarray]) -> np.ndarray:
         """Weighted residual vectors (M, n) of simulated axes (M, n_axis): v samples, then omega."""
-        return np.concatenate([(simulated[a] - self.measured[a]) * self.weight[a] for a in ('v', 'omega')], axis=1)
+        return np.concatenate([(np.nan_to_num(np.clip(simulated[a], -DIVERGED, DIVERGED)) - self.measured[a])
+                               * self.weight[a] for a in ('v', 'omega')], axis=1)
 
     def delay_costs(self, x: np.ndarray, delays: np.ndarray) -> np.ndarray:
         """Per axis the cost (2, M, D) of candidates x (M, p) at each dead time of ``delays`` (D,).
@@ -82,42 +86,45 @@ class Objective:
                          for r in self._shifted_residuals(x, np.atleast_1d(delays))], axis=2)
 
     def _stencil(self, x: np.ndarray) -> tuple:
-        """x and its finite-difference neighbours (2p + 1 at most, rows), and how to difference them."""
+        """x and its p forward finite-difference neighbours x + h_i e_i (backward where that
+        would pass the upper bound), as rows, and the signed steps h_i."""
         h = STEP * np.maximum(np.abs(x), 0.1 * self.scales)
-        backward = x - h >= self.lower
-        eye = np.diag(h)
-        return np.vstack((x[None], x + eye, (x - eye)[backward])), backward, np.where(backward, 2.0 * h, h)
+        h = np.where(x + h <= self.upper, h, -h)
+        return np.vstack((x[None], x + np.diag(h))), h
 
     @staticmethod
-    def _difference(r: np.ndarray, backward: np.ndarray, span: np.ndarray) -> tuple:
+    def _difference(r: np.ndarray, h: np.ndarray) -> tuple:
         """(residual (n,), Jacobian (n, p)) of the stencil's residual rows."""
-        p = len(span)
-        minus = np.tile(r[0], (p, 1))
-        minus[backward] = r[1 + p:]
-        return r[0], ((r[1:1 + p] - minus) / span[:, None]).T
+        return r[0], ((r[1:1 + len(h)] - r[0]) / h[:, None]).T
 
     def _evaluate_with_jacobian(self, x: np.ndarray) -> tuple:
         key = x.tobytes()
         if key not in self._cache:
-            points, backward, span = self._stencil(x)
-            self._cache = {key: self._difference(self.residuals(self.simulated(points)), backward, span)}
+            points, h = self._stencil(x)
+            self._cache = {key: self._difference(self.residuals(self.simulated(points)), h)}
         return self._cache[key]
 
-    def delay_profile(self, x: np.ndarray, delays: np.ndarray, others: Optional[np.ndarray] = None) -> tuple:
+    def delay_profile(self, x: np.ndarray, delays: np.ndarray, others: Optional[np.ndarray] = None,
+                      free: Optional[np.ndarray] = None) -> tuple:
         """For each dead time of ``delays`` (D,) the Gauss-Newton prediction of the best cost over
         the coordinates (dead time and lag trade off: a grid at fixed x would stay put) and the
-        step to it, and the costs of the candidates ``others`` (E, p) at each dead time:
-        (costs (D,), steps (D, p), other costs (E, D)). One simulation on uniform records."""
-        stencil, backward, span = self._stencil(x)
+        step to it, and for the candidates ``others`` (E, p) the Gauss-Newton prediction of their
+        best cost over their ``free`` (E, p) coordinates (x's Jacobian; none free: their cost) at
+        each dead time: (costs (D,), steps (D, p), other costs (E, D)). One simulation on
+        uniform records."""
+        stencil, h = self._stencil(x)
         others = np.zeros((0, len(x))) if others is None else np.atleast_2d(others)
+        free = np.zeros(others.shape, dtype=bool) if free is None else np.atleast_2d(free)
         costs, steps, other_costs = [], [], []
         for r in self._shifted_residuals(np.vstack((stencil, others)), delays):
-            r0, jacobian = self._difference(r[:len(stencil)], backward, span)
+            r0, jacobian = self._difference(r[:len(stencil)], h)
             step, *_ = np.linalg.lstsq(jacobian, -r0, rcond=None)
             costs.append(float(np.sum((r0 + jacobian @ step) ** 2)))
             steps.append(step)
-            other_costs.append(np.sum(r[len(stencil):] ** 2, axis=1))
-        return np.array(costs), np.array(steps), np.array(other_costs).T
+            gram = jacobian.T @ jacobian
+            other_costs.append([_predicted(gram, jacobian.T @ row, float(row @ row), mask)
+                                for row, mask in zip(r[len(stencil):], free)])
+        return np.array(costs), np.array(steps), np.array(other_costs).reshape(len(delays), len(others)).T
 
     def _shifted_residuals(self, x: np.ndarray, delays: np.ndarray):
         """Weighted residuals (M, n) of candidates x (M, p) at each dead time, one per yield. On
@@ -148,3 +155,16 @@ class Objective:
     def costs(self, x: np.ndarray, varied: Optional[Candidates] = None) -> np.ndarray:
         """Sum of squared weighted residuals of each candidate x (M, p) (with ``varied`` fields), one batch."""
         return np.sum(self.residuals(self.simulated(np.atleast_2d(x), varied)) ** 2, axis=1)
+
+
+def _predicted(gram: np.ndarray, gradient: np.ndarray, cost: float, free: np.ndarray) -> float:
+    """The Gauss-Newton cost of a residual r (cost = r.r, gradient = J^T r, gram = J^T J) after
+    the best step in the ``free`` (p,) columns of J (normal equations: p is a handful)."""
+    if not free.any():
+        return cost
+    g = gradient[free]
+    try:
+        step = np.linalg.solve(gram[np.ix_(free, free)], -g)
+    except np.linalg.LinAlgError:
+        return cost
+    return max(cost + float(g @ step), 0.0)

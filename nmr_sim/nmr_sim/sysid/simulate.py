@@ -39,6 +39,11 @@ def whole_steps(delay: np.ndarray, step: float) -> np.ndarray:
 
 def shifted(values: np.ndarray, steps: np.ndarray) -> np.ndarray:
     """Each row of (N, K) ``values`` ``steps`` (N,) samples later, at rest (0) before."""
+    if np.all(steps == steps[0]):   # one shift for all rows: a slice
+        out = np.zeros_like(values)
+        s = min(int(steps[0]), values.shape[1])
+        out[:, s:] = values[:, :values.shape[1] - s]
+        return out
     k = np.arange(values.shape[1])[None, :] - steps[:, None]
     return np.where(k >= 0, np.take_along_axis(values, np.maximum(k, 0), axis=1), 0.0)
 
@@ -60,7 +65,7 @@ def _run(base: PlantParams, candidates: Candidates, dt: np.ndarray, v_cmd: np.nd
     v, omega = np.empty((n, steps)), np.empty((n, steps))
     for k in range(steps):
         plant.step(v_cmd[:, k], omega_cmd[:, k], dt[k])
-        v[:, k], omega[:, k] = plant.odom_v, plant.odom_omega
+        v[:, k], omega[:, k] = plant.odometry_twist()
     return (shifted(v, shift), shifted(omega, shift)) if shift.any() else (v, omega)
 
 
