@@ -30,6 +30,7 @@ setup(
             'reproduce = nmr_sim.studies.reproduce:main',
             'excite = nmr_sim.excite_node:main',
             'tune = nmr_sim.studies.tune:main',
+            'identify = nmr_sim.studies.identify:main',
         ],
     },
 )

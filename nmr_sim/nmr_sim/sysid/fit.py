@@ -14,7 +14,7 @@ track width, inertia and substep fixed):
 3. ``_polish``: simpler plants (acceleration limits switched off where that
    fits better: the plant's rate limit is not continuous at 'off', a step
    shorter than a substep still moves the setpoint by half of it in that
-   substep; a lag at its bound, under ``IDEAL_LAG``, tried as the ideal loop)
+   substep; a lag shorter than the substep tried as the ideal loop)
    and the dead time on +-``REFINE`` substeps by its Gauss-Newton profile
    (one batch), least squares again, until neither changes.
 
@@ -52,7 +52,6 @@ PI_MARGIN = 0.1      # relative cost reduction that makes the PI model win
 TAUS = (MIN_LAG,) + tuple(0.005 * 1.6 ** np.arange(12))   # s, first-order start grid (5 ms .. 0.9 s)
 PI_GRID = [(wn, zeta) for wn in (2.0, 4.0, 8.0, 16.0, 32.0) for zeta in (0.3, 0.5, 0.7, 1.0)]
 LIMITS = ('accel_limit_v', 'accel_limit_omega')
-IDEAL_LAG = 1e-3     # s: a shorter first-order lag is tried as the ideal loop
 EXACT = 1e-5         # weighted RMS residual of a perfect fit (the records' own rounding)
 SIMPLER = 1e-3       # relative cost a simpler plant may add and still be chosen
 SIGNIFICANCE = 4.0   # residual variances per parameter a simpler plant may add (see _allowance)
@@ -138,13 +137,13 @@ def _best(objective: Objective, xs: np.ndarray, delays: np.ndarray):
     return xs[i], float(np.atleast_1d(delays)[j]), float(costs[i, j])
 
 
-def _simplifications(fit: ModelFit) -> list:
+def _simplifications(fit: ModelFit, step: float) -> list:
     """Sets of fields a simpler plant switches off: each acceleration limit, both, and for a
-    first-order loop whose lag is below a millisecond the ideal loop (lag and friction)."""
+    first-order loop whose lag is shorter than the substep ``step`` the ideal loop (lag and friction)."""
     names = {c.field for c in fit.coords}
     present = [n for n in LIMITS if n in names]
     options = [[n] for n in present] + ([present] if len(present) > 1 else [])
-    if LAG in names and fit.fields[LAG] < IDEAL_LAG:
+    if LAG in names and fit.fields[LAG] < step:
         options += [[LAG, 'coulomb_friction', 'viscous_friction'] + o for o in [[]] + options]
     return options
 
@@ -168,7 +167,7 @@ def _polish(problem: Problem, fit: ModelFit, rounds: int = 3) -> ModelFit:
     fit worse than none (the plant's rate limit is not continuous at 'off'), a lag too short to
     matter. Then least squares again at the best dead time, until neither changes."""
     for _ in range(rounds):
-        options = _simplifications(fit)
+        options = _simplifications(fit, problem.step)
         names = [c.field for c in fit.coords]
         xs = np.repeat(fit.x[None], len(options), axis=0)
         for row, off in zip(xs, options):

@@ -61,9 +61,9 @@ class Objective:
     def simulated(self, x: np.ndarray, varied: Optional[Candidates] = None) -> Dict[str, np.ndarray]:
         """Per axis the simulated odometry of candidates x (M, p) on the kept samples, (M, n_axis)."""
         self.evaluations += 1
-        return self._kept(self.evaluate(self.candidates(x, varied)))
+        return self.kept(self.evaluate(self.candidates(x, varied)))
 
-    def _kept(self, predictions, shifts=None) -> Dict[str, np.ndarray]:
+    def kept(self, predictions, shifts=None) -> Dict[str, np.ndarray]:
         """Per axis the kept samples (M, n_axis) of per-record predictions, each record shifted by
         ``shifts`` (per record, samples) if given."""
         if shifts is not None:
@@ -144,7 +144,7 @@ class Objective:
         for j in range(len(delays)):
             rows = slice(which[j] * m, (which[j] + 1) * m)
             part = [(v[rows], omega[rows]) for v, omega in predictions]
-            yield self.residuals(self._kept(part, [whole[j]] * len(part)))
+            yield self.residuals(self.kept(part, [whole[j]] * len(part)))
 
     def residual(self, x: np.ndarray) -> np.ndarray:
         return self._evaluate_with_jacobian(np.asarray(x, dtype=float))[0]

@@ -1,0 +1,222 @@
+"""identify recovers known plants: the suite's own plant driven by a 60 s excitation (every
+preset with a dead time, 20 random draws) and in closed loop; the CLI's files and errors."""
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from nmr_controllers.interface import law_class
+from nmr_msgs_util.params_file import read_parameters
+from nmr_sim.core_loop import run_closed_loop
+from nmr_sim.plant import DiffDrivePlant, params_from_preset
+from nmr_sim.reference import make_reference
+from nmr_sim.studies import identify as cli
+from nmr_sim.studies.plant_draws import load_plant, read_uncertainty
+from nmr_sim.sysid.excitation import excitation
+from nmr_sim.sysid.experiment import make_experiment
+from nmr_sim.sysid.identify import identify, identify_many
+from nmr_msgs_util.types import VelocityCommand
+
+DT = 0.01
+STEP = 0.01                      # the fit's dead-time resolution
+EXCITATION = excitation(duration=60.0, dt=DT)
+DEAD_TIME = 0.05                 # s, added to every preset
+TOLERANCE = {'deadband_linear': 0.005, 'deadband_angular': 0.01}   # m/s, rad/s
+
+
+class Recording:
+    """A plant that records what a run sends it and what its odometry says (lockstep stamps)."""
+
+    def __init__(self, plant: DiffDrivePlant):
+        self.plant = plant
+        self.odometry = [(0.0, 0.0, 0.0)]
+        self.commands = []
+
+    @property
+    def state(self):
+        return self.plant.state
+
+    def measure_pose(self):
+        return self.plant.measure_pose()
+
+    def step(self, command: VelocityCommand, dt: float) -> None:
+        self.commands.append((self.plant.state.time, command.v, command.omega))
+        self.plant.step(command, dt)
+        s = self.plant.state
+        self.odometry.append((s.time, s.odom_v, s.odom_omega))
+
+    def experiment(self):
+        o, c = np.array(self.odometry), np.array(self.commands)
+        return make_experiment(o[:, 0], o[:, 1], o[:, 2], o[:, 0], c[:, 0], c[:, 1], c[:, 2], 'run')
+
+
+def excited(params, seed: int = 1):
+    rec = Recording(DiffDrivePlant(params, seed=seed))
+    for v, omega in zip(EXCITATION.v[:-1], EXCITATION.omega[:-1]):
+        rec.step(VelocityCommand(float(v), float(omega)), DT)
+    return rec.experiment()
+
+
+def base_of(p):
+    """What the user gives identify: geometry, inertia, motor limit; the fit's substep."""
+    return params_from_preset('ideal', wheel_radius=p.wheel_radius, track_width=p.track_width,
+                              wheel_inertia=p.wheel_inertia, max_wheel_speed=p.max_wheel_speed, max_substep=STEP)
+
+
+def loop_errors(fields, truth) -> dict:
+    """Relative errors of the loop: the lag (first order), kp and ki (PI)."""
+    names = ('velocity_time_constant',) if truth.inner_loop == 'first_order' else ('pi_kp', 'pi_ki')
+    return {n: abs(fields[n] - getattr(truth, n)) / getattr(truth, n) for n in names}
+
+
+def check(result, truth, relative=0.10, tolerance=TOLERANCE, dead_time=STEP):
+    f = result.fields
+    assert f['inner_loop'] == truth.inner_loop, (f['inner_loop'], result.model_costs)
+    if truth.inner_loop == 'first_order' and truth.velocity_time_constant == 0.0:
+        assert f['velocity_time_constant'] == 0.0, f
+    else:
+        errors = loop_errors(f, truth)
+        assert max(errors.values()) <= relative, errors
+    for name, tol in tolerance.items():
+        assert abs(f[name] - getattr(truth, name)) <= tol, (name, f[name], getattr(truth, name))
+    assert abs(f['command_delay'] - truth.command_delay) <= dead_time + 1e-9, (f['command_delay'], truth.command_delay)
+
+
+PRESET_CASES = ('ideal', 'paper_deadband', 'mart_like', 'harsh')
+
+
+@pytest.fixture(scope='module')
+def presets():
+    truths = [params_from_preset(name, command_delay=DEAD_TIME) for name in PRESET_CASES]
+    results = identify_many([([excited(p)], base_of(p)) for p in truths])
+    return dict(zip(PRESET_CASES, zip(results, truths)))
+
+
+@pytest.mark.parametrize('preset', PRESET_CASES)
+def test_every_preset_is_recovered_from_a_60_s_excitation(presets, preset):
+    result, truth = presets[preset]
+    print(preset, {k: result.fields[k] for k in result.std}, result.model_costs)
+    if preset == 'harsh':
+        # 0.3 rad/s of coloured wheel noise (0.085 rad/s on omega) against a 0.1 rad/s deadband:
+        # the deadband's std over 60 s is ~0.008 rad/s (fitted std, below), so 0.01 is 1.2 sigma
+        assert result.std['deadband_angular'] > 0.003
+        check(result, truth, tolerance={'deadband_linear': 0.005, 'deadband_angular': 0.02})
+    else:
+        check(result, truth)
+    assert result.axes['v']['r2'] > 0.95 and result.axes['omega']['r2'] > 0.9, result.axes
+
+
+def draw(rng):
+    """A random first-order robot: geometry, lag, friction, deadbands, dead time, noise."""
+    lag = rng.uniform(0.02, 0.3)
+    inertia = rng.uniform(0.02, 2.0)
+    return params_from_preset(
+        'ideal', wheel_radius=rng.uniform(0.05, 0.15), track_width=rng.uniform(0.3, 0.9), wheel_inertia=inertia,
+        velocity_time_constant=lag, coulomb_friction=rng.uniform(0.0, 0.05) * inertia / lag,
+        viscous_friction=rng.uniform(0.0, 0.05) * inertia / lag,
+        deadband_linear=rng.uniform(0.0, 0.05), deadband_angular=rng.uniform(0.0, 0.1),
+        command_delay=STEP * int(rng.integers(0, 21)), wheel_speed_noise=rng.uniform(0.0, 0.1))
+
+
+def test_twenty_random_plants_are_recovered():
+    rng = np.random.default_rng(2026)
+    truths = [draw(rng) for _ in range(20)]
+    results = identify_many([([excited(p, seed=i)], base_of(p)) for i, p in enumerate(truths)], try_pi=False)
+    failures = []
+    for i, (result, truth) in enumerate(zip(results, truths)):
+        try:
+            check(result, truth)
+        except AssertionError as exc:
+            failures.append((i, str(exc)[:200]))
+    assert not failures, failures
+
+
+@pytest.mark.parametrize('law', ['kanayama_tracker', 'hgo_smc_tracker'])
+def test_a_closed_loop_run_is_recovered_within_25_percent(law):
+    """A tracker's own run on the MART path, not an excitation. (The geometric tracker's commands
+    are too smooth to tell lag from dead time: only their sum is identified, 0.138 s for 0.13.)"""
+    truth = params_from_preset('mart_like', command_delay=DEAD_TIME)
+    rec = Recording(DiffDrivePlant(truth, seed=4))
+    run_closed_loop(law_class(law)(), rec, make_reference('mart'), 60.0, DT)
+    result = identify([rec.experiment()], base_of(truth), try_pi=False)
+    print({k: result.fields[k] for k in result.std})
+    check(result, truth, relative=0.25, tolerance={'deadband_linear': 0.005, 'deadband_angular': 0.25 * truth.deadband_angular},
+          dead_time=max(STEP, 0.25 * DEAD_TIME))
+
+
+# -- the CLI ------------------------------------------------------------------
+def _write_bag(path, experiment, twist_stamped=True, odom='odom', cmd='cmd_vel'):
+    from rosbags.typesys.stores import ros2_jazzy as j
+    from nmr_msgs_util.bag_io import TYPESTORE
+    from nmr_msgs_util.mcap_bag import SplitBagWriter
+    vec, ns = j.geometry_msgs__msg__Vector3, 1_000_000_000
+
+    def header(t):
+        return j.std_msgs__msg__Header(j.builtin_interfaces__msg__Time(int(t), int(round((t % 1) * ns)) % ns), 'odom')
+    w = SplitBagWriter(path)
+    kind = 'geometry_msgs/msg/TwistStamped' if twist_stamped else 'geometry_msgs/msg/Twist'
+    w.add_topic(odom, 'nav_msgs/msg/Odometry')
+    w.add_topic(cmd, kind)
+    zero = j.geometry_msgs__msg__Pose(j.geometry_msgs__msg__Point(0.0, 0.0, 0.0), j.geometry_msgs__msg__Quaternion(0.0, 0.0, 0.0, 1.0))
+    for k, t in enumerate(experiment.t):
+        v, omega = (0.0, 0.0) if k == 0 else (experiment.v[k - 1], experiment.omega[k - 1])
+        twist = j.geometry_msgs__msg__Twist(vec(v, 0.0, 0.0), vec(0.0, 0.0, omega))
+        msg = j.nav_msgs__msg__Odometry(header(t), 'base_link', j.geometry_msgs__msg__PoseWithCovariance(zero, np.zeros(36)),
+                                        j.geometry_msgs__msg__TwistWithCovariance(twist, np.zeros(36)))
+        stamp = int(round(t * ns)) + 1
+        w.write(odom, stamp, TYPESTORE.serialize_cdr(msg, 'nav_msgs/msg/Odometry'))
+        if k < len(experiment.v_cmd):
+            command = j.geometry_msgs__msg__Twist(vec(experiment.v_cmd[k], 0.0, 0.0), vec(0.0, 0.0, experiment.omega_cmd[k]))
+            if twist_stamped:
+                command = j.geometry_msgs__msg__TwistStamped(header(t), command)
+            w.write(cmd, stamp + 1000, TYPESTORE.serialize_cdr(command, kind))
+    w.close()
+
+
+def test_cli_writes_a_plant_file_the_plant_and_tune_load(tmp_path, capsys):
+    truth = params_from_preset('paper_deadband', command_delay=0.03, wheel_radius=0.08, track_width=0.4)
+    _write_bag(tmp_path / 'bag', excited(truth), odom='/robot1/odom', cmd='/robot1/cmd_vel')
+    out = tmp_path / 'plant.yaml'
+    assert cli.main([str(tmp_path / 'bag'), '-o', str(out), '--report', str(tmp_path / 'report'),
+                     '--wheel-radius', '0.08', '--track-width', '0.4', '--first-order-only']) == 0
+    values = read_parameters(out)
+    assert values['preset'] == 'ideal' and values['command_delay'] == pytest.approx(0.03)
+    loaded = load_plant(str(out))
+    assert loaded.deadband_linear == pytest.approx(0.07, abs=1e-3) and loaded.wheel_radius == 0.08
+    stds = read_uncertainty(tmp_path / 'plant.uncertainty.json')
+    assert 'command_delay' in stds
+    doc = json.loads((tmp_path / 'plant.uncertainty.json').read_text())
+    assert doc['fit']['v']['r2'] > 0.999 and doc['source'] == [str(tmp_path / 'bag')]
+    assert sorted(p.name for p in (tmp_path / 'report').iterdir()) == ['fit_0_bag.png', 'summary.txt']
+    assert 'deadband_linear' in capsys.readouterr().out
+
+
+def test_cli_reads_twist_bags_by_receive_time(tmp_path):
+    truth = params_from_preset('ideal', velocity_time_constant=0.1, command_delay=0.02)
+    _write_bag(tmp_path / 'bag', excited(truth), twist_stamped=False)
+    out = tmp_path / 'plant.yaml'
+    assert cli.main([str(tmp_path / 'bag'), '-o', str(out), '--first-order-only']) == 0
+    values = read_parameters(out)
+    assert values['velocity_time_constant'] == pytest.approx(0.1, rel=0.1)
+    assert abs(values['command_delay'] - 0.02) <= STEP + 1e-9
+
+
+@pytest.mark.parametrize('case, message', [
+    ('no_cmd', 'no cmd_vel topic'), ('short', 'odometry messages, at least'),
+    ('still', 'every command is zero'), ('missing', 'not a readable rosbag2 bag')])
+def test_bad_input_is_one_error_line(tmp_path, capsys, case, message):
+    e = excited(params_from_preset('ideal'))
+    if case == 'short':
+        e = dataclasses.replace(e, t=e.t[:51], v_cmd=e.v_cmd[:50], omega_cmd=e.omega_cmd[:50], v=e.v[:50], omega=e.omega[:50])
+    if case == 'still':
+        e = dataclasses.replace(e, v_cmd=0 * e.v_cmd, omega_cmd=0 * e.omega_cmd)
+    if case != 'missing':
+        _write_bag(tmp_path / 'bag', e, cmd='cmd_vel' if case != 'no_cmd' else 'teleop')
+    with pytest.raises(SystemExit) as exit_:
+        cli.main([str(tmp_path / 'bag'), '-o', str(tmp_path / 'plant.yaml')])
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2 and err.count('\n') == 1 and 'identify: error:' in err and message in err, err
+    assert not (tmp_path / 'plant.yaml').exists()
