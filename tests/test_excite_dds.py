@@ -3,6 +3,8 @@ core's command, the robot follows it) and real time in a namespace (SIGINT stops
 robot and leaves a closed, readable bag)."""
 from __future__ import annotations
 
+import subprocess
+
 import numpy as np
 import pytest
 from geometry_msgs.msg import TwistStamped
@@ -10,7 +12,8 @@ from nav_msgs.msg import Odometry
 
 from nmr_msgs_util.bag_io import read_messages
 from nmr_msgs_util.conversions import NS_PER_S, stamp_to_ns
-from nmr_sim.studies.process_runner import NodeSpec
+from nmr_msgs_util.params_file import read_parameters
+from nmr_sim.studies.process_runner import NodeSpec, executable_path
 from nmr_sim.sysid.excitation import excitation
 from ros_probe import wait_for_exit, wait_for_log
 
@@ -88,3 +91,24 @@ def test_sigint_stops_the_robot_and_closes_the_bag(nodes, probe, tmp_path):
     assert len(v) >= len(commands)                          # every command sent is in the bag
     assert len(rows['/robot1/odom']) > 10 and len(rows['/robot1/ground_truth']) > 10
     assert nodes.processes['plant'].poll() is None           # the plant runs on, stopped
+
+
+def test_identify_recovers_the_plant_from_a_lockstep_excite_bag(nodes, tmp_path):
+    """excite -> identify over DDS: a 60 s lockstep excitation of mart_like with a 50 ms
+    dead time, fitted by the installed ``identify`` entry point."""
+    bag, plant_file = tmp_path / 'excite', tmp_path / 'plant.yaml'
+    nodes.start(NodeSpec('nmr_sim', 'diff_drive_sim', 'plant', {
+        'preset': 'mart_like', 'time_mode': 'lockstep', 'duration': 60.0, 'seed': 2, 'command_delay': 0.05}))
+    excite = nodes.start(NodeSpec('nmr_sim', 'excite', 'excite', arguments=['--lockstep', '--duration', '60', '-o', str(bag)]))
+    assert wait_for_exit(excite, 240.0) == 0, nodes.log('excite')[-2000:]
+    assert wait_for_exit(nodes.processes['plant'], 30.0) == 0, nodes.log('plant')[-2000:]
+    done = subprocess.run([str(executable_path('nmr_sim', 'identify')), str(bag), '-o', str(plant_file),
+                           '--wheel-radius', '0.1', '--track-width', '0.9', '--wheel-inertia', '2.4',
+                           '--max-wheel-speed', '15'], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    fitted = read_parameters(plant_file)
+    print({k: fitted[k] for k in ('velocity_time_constant', 'deadband_linear', 'deadband_angular', 'command_delay')})
+    assert fitted['inner_loop'] == 'first_order'
+    assert abs(fitted['velocity_time_constant'] - 0.08) <= 0.008
+    assert abs(fitted['deadband_linear'] - 0.01) <= 0.005 and abs(fitted['deadband_angular'] - 0.05) <= 0.01
+    assert abs(fitted['command_delay'] - 0.05) <= 0.01 + 1e-9
