@@ -41,11 +41,12 @@ def test_tuning_beats_defaults_that_lose_by_metres():
     assert default / result.cost > 50.0
 
 
-def test_a_seed_repeats_a_run_and_another_seed_does_not():
+def test_a_seed_repeats_a_run_in_any_chunks_and_another_seed_does_not():
     problem = slow_problem(duration=4.0, settle_time=1.0)
     space = search_space('kanayama_tracker')
     first, again, other = (tune(problem, space, evaluations=30, seed=s) for s in (3, 3, 4))
-    assert first.gains == again.gains and first.history == again.history
+    chunked = tune(problem, space, evaluations=30, seed=3, chunk=4)   # 15 candidates as 4 + 4 + 4 + 3
+    assert first.gains == again.gains == chunked.gains and first.history == again.history == chunked.history
     assert first.gains != other.gains
 
 
@@ -82,6 +83,17 @@ def test_a_non_finite_command_is_divergence_and_stops_that_robot_only(monkeypatc
     figures = evaluate_chunk(problem, Chunk({}))   # the plant refuses a NaN command: it never gets one
     assert figures.diverged.tolist() == [[False, True]] and figures.survived[0, 1] == 0.0
     assert np.isfinite(figures.truth['max']).all()
+
+
+def test_odometry_drift_shows_in_the_truth_error_unless_the_law_reads_ground_truth():
+    params = params_from_preset('ideal', slip_left=0.03, odom_track_error=0.03, max_substep=0.01)
+    figures = {feedback: evaluate_chunk(TuningProblem('kanayama_tracker', params, {}, 1, duration=10.0, settle_time=2.0,
+                                                      feedback=feedback), Chunk({}))
+               for feedback in ('odom', 'ground_truth')}
+    drift = figures['odom']
+    assert drift.truth['max'][0, 0] > 10.0 * drift.odometry['max'][0, 0] > 0.0   # tracks its odometry, not the path
+    truth = figures['ground_truth']
+    assert np.array_equal(truth.odometry['max'], truth.truth['max']) and truth.truth['max'][0, 0] < 0.02
 
 
 def test_a_generation_in_chunks_gives_the_figures_of_one_batch():
