@@ -12,7 +12,7 @@ SOURCES := $(shell find $(PACKAGES) -type f -not -path '*/__pycache__/*' -not -p
 # Jazzy workspace after `source install/setup.bash`.
 RUN := source $(VENV)/bin/activate && source install/setup.bash &&
 
-.PHONY: demo test bench reproduce soak clean
+.PHONY: demo test bench reproduce soak tune-demo clean
 
 demo: install/.built
 	$(RUN) python -m nmr_sim.studies.demo $(ARGS)
@@ -25,6 +25,10 @@ reproduce: install/.built
 
 bench: install/.built
 	$(RUN) python bench/run_all.py $(ARGS)
+
+# excite the harsh plant -> identify -> tune every law -> verify over DDS (issue 14's workflow)
+tune-demo: install/.built
+	$(RUN) python -m nmr_sim.studies.tune_demo $(ARGS)
 
 soak: install/.built
 	$(RUN) python bench/soak.py $(ARGS)
