@@ -32,6 +32,7 @@ from nmr_msgs_util.errors import NmrError
 from nmr_msgs_util.metrics import tracking_metrics
 from nmr_msgs_util.series import load_run
 from nmr_sim.batch import BATCH_LAWS
+from nmr_sim.plant import params_from_preset
 from nmr_sim.reference import make_reference
 from nmr_sim.studies.demo import fresh_bag_dir, run_scenario
 from nmr_sim.studies.process_runner import NodeSpec, ProcessGroup, allocate_domain, executable_path
@@ -70,11 +71,17 @@ def excite_plant(out: Path, duration: float, domain: int) -> Path:
     return bag
 
 
+def geometry_arguments(p) -> List[str]:
+    """What identify cannot see in a bag and a user reads off the robot: radius, track, inertia, motor limit."""
+    return ['--wheel-radius', f'{p.wheel_radius:g}', '--track-width', f'{p.track_width:g}',
+            '--wheel-inertia', f'{p.wheel_inertia:g}', '--max-wheel-speed', f'{p.max_wheel_speed:g}']
+
+
 def identify_and_tune(out: Path, bag: Path, laws: Sequence[str], evaluations: int, draws: int) -> Dict[str, Path]:
     """Steps 2 and 3: plant.yaml from the bag, then gains_<law>.yaml per law."""
     plant = out / 'plant.yaml'
     _command([str(executable_path('nmr_sim', 'identify')), str(bag), '-o', str(plant), '--report',
-              str(out / 'identify_report')], out / 'identify.log')
+              str(out / 'identify_report'), *geometry_arguments(params_from_preset(PRESET))], out / 'identify.log')
     gains = {}
     for law in laws:
         gains[law] = out / f'gains_{law}.yaml'
