@@ -130,13 +130,6 @@ def _least_squares(problem: Problem, loop: str, coords, x0: np.ndarray, delay: f
     return ModelFit(loop, tuple(coords), result.x, delay, float(2.0 * result.cost), objective)
 
 
-def _best(objective: Objective, xs: np.ndarray, delays: np.ndarray):
-    """(x, dead time, cost) of the best of candidates xs (M, p) at every dead time of ``delays`` (D,)."""
-    costs = objective.delay_costs(xs, np.atleast_1d(delays)).sum(axis=0)
-    i, j = np.unravel_index(int(np.argmin(costs)), costs.shape)
-    return xs[i], float(np.atleast_1d(delays)[j]), float(costs[i, j])
-
-
 def _simplifications(fit: ModelFit, step: float) -> list:
     """Sets of fields a simpler plant switches off: each acceleration limit, both, and for a
     first-order loop whose lag is shorter than the substep ``step`` the ideal loop (lag and friction)."""
@@ -188,54 +181,62 @@ def _polish(problem: Problem, fit: ModelFit, rounds: int = 3) -> ModelFit:
     return fit
 
 
-def _start(problem: Problem, coords) -> tuple:
-    """First-order start (x, dead time): every tau x dead time in [0, ``START_DELAYS``] x the
-    acceleration limits of ``starts.limit_starts``, the same limit index on both axes: each axis
-    costs little of the other's limit, so each axis keeps its own best limit. One batch."""
-    axis = {'deadband_linear': 'v', 'deadband_angular': 'omega', 'accel_limit_v': 'v', 'accel_limit_omega': 'omega'}
-    start = np.array([steady_deadband(problem.experiments, axis[c.field]) if c.field.startswith('deadband')
-                      else c.start for c in coords])
+AXIS = {'deadband_linear': 'v', 'deadband_angular': 'omega', 'accel_limit_v': 'v', 'accel_limit_omega': 'omega'}
+
+
+def _start(problem: Problem, loop: str, coords, loop_values: np.ndarray, x: np.ndarray) -> tuple:
+    """A model's start (x, dead time): ``x`` with its first coordinates set to each row of
+    ``loop_values`` (the wheel loop's), times the acceleration limits (``starts.limit_starts``,
+    and x's own where on), times the dead times in [0, ``START_DELAYS``]; the same limit index on
+    both axes: each axis costs little of the other's limit, so each keeps its own best. One batch."""
     limits = [i for i, c in enumerate(coords) if c.field in LIMITS]
-    grids = [limit_starts(problem.experiments, axis[coords[i].field]) for i in limits]
+    grids = [np.concatenate(([x[i]] if x[i] > 0.0 else [], limit_starts(problem.experiments, AXIS[coords[i].field])))
+             for i in limits]
     levels = max([len(g) for g in grids] + [1])
-    xs = np.repeat(start[None], len(TAUS) * levels, axis=0)
-    xs[:, 0] = np.repeat(TAUS, levels)
+    rows = len(loop_values)
+    xs = np.repeat(x[None], rows * levels, axis=0)
+    xs[:, :loop_values.shape[1]] = np.repeat(loop_values, levels, axis=0)
     for i, grid in zip(limits, grids):
-        xs[:, i] = np.tile(np.resize(grid, levels), len(TAUS))
+        xs[:, i] = np.tile(np.resize(grid, levels), rows)
     delays = start_delays(problem.step)
-    costs = problem.objective('first_order', coords, 0.0).delay_costs(xs, delays).reshape(2, len(TAUS), levels, -1)
-    per_axis = costs.min(axis=2)                                 # (2, tau, delay): each axis' best limit
+    costs = problem.objective(loop, coords, 0.0).delay_costs(xs, delays).reshape(2, rows, levels, -1)
+    per_axis = costs.min(axis=2)                                 # (2, loop row, delay): each axis' best limit
     t, d = np.unravel_index(int(np.argmin(per_axis.sum(axis=0))), per_axis.shape[1:])
     x0 = xs[t * levels].copy()
-    for i, c in zip(limits, [coords[i] for i in limits]):
-        row = 0 if c.field == 'accel_limit_v' else 1
+    for i in limits:
+        row = 0 if coords[i].field == 'accel_limit_v' else 1
         x0[i] = xs[t * levels + int(np.argmin(costs[row, t, :, d])), i]
     return x0, float(delays[d])
 
 
-def fit_first_order(problem: Problem) -> ModelFit:
-    """Start (``_start``), least squares on the limits that start on, ``_polish``."""
-    coords = coordinates('first_order', problem.excited)
-    x0, delay = _start(problem, coords)
+def _fit_from_start(problem: Problem, loop: str, coords, x0: np.ndarray, delay: float) -> ModelFit:
+    """Least squares on the limits that start on, then ``_polish``."""
     kept = [i for i, c in enumerate(coords) if c.field not in LIMITS or x0[i] > 0.0]
-    coords = [coords[i] for i in kept]
-    return _polish(problem, _least_squares(problem, 'first_order', coords, x0[kept], delay))
+    return _polish(problem, _least_squares(problem, loop, [coords[i] for i in kept], x0[kept], delay))
+
+
+def fit_first_order(problem: Problem) -> ModelFit:
+    """The first-order model from the lags ``TAUS``, the deadbands of held commands (``_start``)."""
+    coords = coordinates('first_order', problem.excited)
+    x = np.array([steady_deadband(problem.experiments, AXIS[c.field]) if c.field.startswith('deadband')
+                  else 0.0 if c.field in LIMITS else c.start for c in coords])   # limits: from the grid only
+    x0, delay = _start(problem, 'first_order', coords, np.array(TAUS)[:, None], x)
+    return _fit_from_start(problem, 'first_order', coords, x0, delay)
 
 
 def fit_pi(problem: Problem, first: ModelFit) -> Optional[ModelFit]:
-    """The PI model started from the first-order fit's friction, deadbands, limits and odometry
-    gains, at the best point of its (natural frequency, damping) x dead-time grid; None when the
-    first-order fit is already exact (noise-free records of a first-order plant)."""
-    off = [n for n in LIMITS if n not in {c.field for c in first.coords}]
-    coords = coordinates('pi', problem.excited, off=off)
-    shared = from_fields(coords[2:], first.fields, problem.inertia)
-    viscous = first.fields.get('viscous_friction', 0.0) / problem.inertia
-    xs = np.array([[max(2.0 * zeta * wn - viscous, 0.0), wn * wn, *shared] for wn, zeta in PI_GRID])
+    """The PI model from the first-order fit's friction, deadbands, limits and odometry gains and
+    the (natural frequency, damping) grid ``PI_GRID`` (``_start``: limits the first-order fit
+    switched off are tried again); None when the first-order fit is already exact (noise-free
+    records of a first-order plant)."""
     if first.cost < 0.5 * EXACT ** 2 * first.objective.size:
         return None
-    delays = start_delays(problem.step)
-    x0, delay, _ = _best(problem.objective('pi', coords, first.delay), xs, delays)
-    return _polish(problem, _least_squares(problem, 'pi', coords, x0, delay))
+    coords = coordinates('pi', problem.excited)
+    x = from_fields(coords, first.fields, problem.inertia)
+    viscous = first.fields.get('viscous_friction', 0.0) / problem.inertia
+    loop_values = np.array([[max(2.0 * zeta * wn - viscous, 0.0), wn * wn] for wn, zeta in PI_GRID])
+    x0, delay = _start(problem, 'pi', coords, loop_values, x)
+    return _fit_from_start(problem, 'pi', coords, x0, delay)
 
 
 def fit_models(problem: Problem, try_pi: bool = True) -> tuple:
