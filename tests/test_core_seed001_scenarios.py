@@ -11,7 +11,7 @@ import math
 import pytest
 
 from nmr_controllers.laws.geometric import GeometricGains, GeometricTracker
-from nmr_controllers.laws.kanayama import KanayamaTracker
+from nmr_controllers.laws.kanayama import KANAYAMA_1990, KanayamaTracker
 from nmr_sim.core_loop import run_closed_loop
 from nmr_sim.plant import DiffDrivePlant, params_from_preset
 from nmr_sim.reference import make_reference
@@ -90,7 +90,7 @@ def test_sim4_constant_radius_steady_state_independent_of_speed_but_kanayama_is_
     geometric, kanayama = [], []
     for v in (1.0, 0.5, 0.25, 0.1):
         for law, out in ((GeometricTracker(GeometricGains(k_x=2, k_z=2)), geometric),
-                         (KanayamaTracker(), kanayama)):
+                         (KanayamaTracker(KANAYAMA_1990), kanayama)):
             run = run_closed_loop(law, plant('paper_deadband'), circle(v, v), 60.0)
             out.append(run.lateral[run.after(50.0)].mean())
     assert max(geometric) - min(geometric) < 3e-4

@@ -12,6 +12,8 @@ A law is a pure object (no rclpy, no clock, no parameters server):
 
 ``measurement`` tells the base node which input the law consumes:
 ``'odom'`` (pose and velocity) or ``'pose'`` (pose only, for output feedback).
+``tracks_path`` (default True): the node runs a tracking law inside the
+large-error regime (``nmr_controllers.large_error``); a set-point law sets False.
 
 The registry is the one law table, ``nmr_controllers.law_table``.
 """

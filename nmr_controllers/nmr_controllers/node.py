@@ -12,6 +12,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 
 from nmr_controllers.interface import law_class
+from nmr_controllers.large_error import LargeErrorLimits, LargeErrorRegime
 from nmr_controllers.limits import CommandLimiter, CommandLimits
 from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.graph import TypeMismatchWatch
@@ -58,6 +59,9 @@ class ControllerNode(Node):
       time_jump_threshold [s] forward clock step counted as a jump (read-only)
       max_linear [m/s], max_angular [rad/s], max_linear_accel [m/s^2],
       max_angular_accel [rad/s^2]: command saturation
+      max_position_error [m], max_heading_error [rad], max_linear_correction [m/s],
+      max_angular_correction [rad/s]: the large-error regime of the tracking laws
+              (nmr_controllers.large_error; 0 = off)
       stamped_cmd_vel [bool] (read-only), base_frame, frame_prefix (read-only),
       wait_for_subscribers (lockstep: cmd_vel subscribers before the first command),
       measurement ('odom' | 'pose': which input the law gets; default: the law's own),
@@ -69,9 +73,10 @@ class ControllerNode(Node):
     def help(cls, law_name: str) -> str:
         """``--help``: the node's topics and parameters, then this law's gains."""
         law = law_class(law_name)
+        regime = f'\n{parameters_help(LargeErrorLimits, "Large-error regime")}' if _tracks_path(law) else ''
         return (f'{law_name}: {(law.__doc__ or "").strip().splitlines()[0]}\n\n{cls.__doc__}\n'
                 f'{parameters_help(law.Gains, f"Gains of {law_name}")}\n'
-                f'{parameters_help(CommandLimits, "Command limits")}')
+                f'{parameters_help(CommandLimits, "Command limits")}{regime}')
 
     def __init__(self, law_name: str):
         super().__init__(NODE_NAME)
@@ -80,6 +85,11 @@ class ControllerNode(Node):
         self.law = cls(self._gains.value)
         self._limits = DataclassParameters(self, CommandLimits, on_change=self._set_limits)
         self._limiter = CommandLimiter(self._limits.value)
+        self._regime = self.law
+        if _tracks_path(cls):
+            # far off (hot swap, restart, stall) the law sees a bounded error and asks for a bounded correction
+            self._large_error = DataclassParameters(self, LargeErrorLimits, on_change=self._set_large_error)
+            self._regime = LargeErrorRegime(self.law, self._large_error.value)
         rate = self._declare_parameters(cls)
         self._state: Optional[RobotState] = None
         self._state_stamp: Optional[int] = None
@@ -152,6 +162,9 @@ class ControllerNode(Node):
 
     def _set_limits(self, limits) -> None:
         self._limiter.limits = limits
+
+    def _set_large_error(self, limits) -> None:
+        self._regime.limits = limits
 
     # -- time jumps ---------------------------------------------------------
     def _on_time_jump(self, delta_ns: int) -> None:
@@ -294,7 +307,7 @@ class ControllerNode(Node):
             self._stop('no reference near the state stamp')
             return
         reference, _ = found
-        output = self.law.compute(stamp * NS, self._state, reference)
+        output = self._regime.compute(stamp * NS, self._state, reference)
         if not _finite(output.command):
             # the limiter clips NaN to full saturation: never send it
             self._stop('non-finite law output')
@@ -321,6 +334,11 @@ class ControllerNode(Node):
         self._limiter.reset()
         stamp = self.get_clock().now().nanoseconds
         self._cmd_pub.publish(conv.make_cmd_vel(ZERO, stamp, self._base_frame, self._stamped))
+
+
+def _tracks_path(law) -> bool:
+    """A tracking law runs in the large-error regime; a set-point law (``tracks_path = False``) does not."""
+    return getattr(law, 'tracks_path', True)
 
 
 def _finite(values) -> bool:

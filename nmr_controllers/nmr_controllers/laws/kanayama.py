@@ -36,13 +36,20 @@ ideal unicycle; checked numerically in the tests).
 
 Interpretations and checks:
 
-* Defaults K_x = 10 1/s, K_y = 64 1/m^2, K_theta = 16 1/m are the values of
-  Kanayama et al. 1990 (their simulations). Linearising about e = 0 with
+* Gains. ``KANAYAMA_1990``: K_x = 10 1/s, K_y = 64 1/m^2, K_theta = 16 1/m,
+  the values of Kanayama et al. 1990 (their simulations); the paper cases and
+  the Monte Carlo study use them. The defaults are K_x = 4, K_y = 9,
+  K_theta = 6 (critically damped too, natural frequency 3 v_r rad/s): the
+  1990 set asks for a heading correction of 16 v_r rad/s per rad, which a
+  robot whose yaw acceleration is limited (``mart_like``: 2 rad/s^2, 80 ms
+  lag) cannot follow; on the 1 m/s circle it limit-cycles 2-4 m off from a
+  start 3 cm off, with or without delay, where the defaults converge (from
+  0.1-1 m off and +-pi/2 as well, ``large_error``). Linearising about e = 0 with
   constant v_r > 0 gives e_y'' + v_r K_theta e_y' + v_r^2 K_y e_y = 0, which is
   critically damped iff K_y = K_theta^2 / 4 (16^2/4 = 64: yes), for *every*
   v_r > 0 (the natural frequency v_r sqrt(K_y) = 8 v_r rad/s scales with v_r);
   the along-track error decays independently with rate K_x. The paper
-  describes the choice for v_r = 1 m/s.
+  describes the choice for v_r = 1 m/s (natural frequency 8 v_r rad/s).
 * Seed 001's OCR prints "K_x Ax*" and "K_, psin": read as K_x dx^v and
   K_phi sin(dphi^v) with K_phi = Kanayama's K_theta.
 * The error is computed with the shared ``robot_frame_error`` (p - p_ref,
@@ -70,14 +77,18 @@ from nmr_msgs_util.types import ControllerOutput, ReferenceSample, RobotState, V
 
 @dataclass(frozen=True)
 class KanayamaGains:
-    """Gains of Kanayama's law; defaults are Kanayama et al. 1990."""
+    """Gains of Kanayama's law; ``KANAYAMA_1990`` is the paper's set (see the module docstring)."""
 
-    k_x: float = gain(10.0, 0.0, 1000.0, '1/s', 'K_x: along-track error gain')
-    k_y: float = gain(64.0, 0.0, 100000.0, '1/m^2', 'K_y: lateral error gain, times v_ref (critically damped: K_theta^2/4)')
-    k_theta: float = gain(16.0, 0.0, 1000.0, '1/m', 'K_theta: heading error gain, times v_ref')
+    k_x: float = gain(4.0, 0.0, 1000.0, '1/s', 'K_x: along-track error gain')
+    k_y: float = gain(9.0, 0.0, 100000.0, '1/m^2', 'K_y: lateral error gain, times v_ref (critically damped: K_theta^2/4)')
+    k_theta: float = gain(6.0, 0.0, 1000.0, '1/m', 'K_theta: heading error gain, times v_ref')
 
     def __post_init__(self):
         validate(self)
+
+
+#: Kanayama et al. 1990's simulation gains (the defaults are gentler: see the module docstring)
+KANAYAMA_1990 = KanayamaGains(k_x=10.0, k_y=64.0, k_theta=16.0)
 
 
 def lyapunov(error, k_y: float) -> float:

@@ -122,6 +122,7 @@ class SmcStabilizer(MemorylessLaw):
     """Seed 000 Sec. III.A point stabiliser; see the module docstring."""
 
     Gains = SmcStabilizerGains
+    tracks_path = False   # a set-point law: no large-error regime (``large_error``) around it
 
     def compute(self, t: float, state: RobotState, reference: ReferenceSample) -> ControllerOutput:
         g = self.gains

@@ -21,6 +21,7 @@ from typing import Callable, Dict, Mapping, Optional, Sequence
 import numpy as np
 
 from nmr_controllers.law_table import batch_law, batch_names
+from nmr_controllers.laws.kanayama import KANAYAMA_1990
 from nmr_sim.plant import PlantParams, params_from_preset
 from nmr_sim.reference import make_reference
 from nmr_sim.studies.distributed import ChunkRunner, chunk_slices
@@ -40,6 +41,8 @@ INITIAL_ERROR = (0.05, 0.05, 0.05)          # m, m, rad
 PERCENTILES = (5, 50, 95, 99)
 #: every tracker with a batch form (the stabiliser drives to a set-point, not along the path)
 CONTROLLERS = batch_names()
+#: gains used where ``gains`` names none: the laws as the papers compare them (Kanayama's 1990 set)
+PAPER_GAINS: Dict[str, Dict[str, object]] = {'kanayama_tracker': dataclasses.asdict(KANAYAMA_1990)}
 
 
 def draw_perturbations(runs: int, seed: int, perturbations: Mapping[str, tuple] = PERTURBATIONS,
@@ -106,6 +109,7 @@ def monte_carlo(runs: int = 1000, controllers: Sequence[str] = CONTROLLERS,
     its chunks: worker seconds), throughput, percentiles and the per-run values
     (``per_run``: max error and share below 1 cm, run order = draw order);
     ``execution``: where it ran, the chunks (and the CPU seconds of each), the total wall time.
+    ``gains``: law -> gains; a law it does not name runs with ``PAPER_GAINS``, else its defaults.
     """
     if runs < 1:
         raise ValueError('runs must be >= 1')
@@ -118,7 +122,7 @@ def monte_carlo(runs: int = 1000, controllers: Sequence[str] = CONTROLLERS,
     pose = np.column_stack([float(start.x[0]), float(start.y[0]), float(start.yaw[0])]) + offsets
     runner = runner or ChunkRunner()
     slices = chunk_slices(runs, runner.workers, chunk_size)
-    chunks = [Chunk(name, (gains or {}).get(name), reference, reference_params, params, duration, dt, settle_time,
+    chunks = [Chunk(name, {**PAPER_GAINS, **(gains or {})}.get(name), reference, reference_params, params, duration, dt, settle_time,
                     seed, offset, runs, pose[offset:offset + n], {k: v[offset:offset + n] for k, v in draws.items()})
               for name in controllers for offset, n in slices]
     started = time.perf_counter()

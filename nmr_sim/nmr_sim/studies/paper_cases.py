@@ -32,9 +32,13 @@ Seed 000 (SMC, HGO):
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Dict, List
 
+from nmr_controllers.interface import law_class
+from nmr_controllers.large_error import OFF
+from nmr_controllers.laws.kanayama import KANAYAMA_1990
 from nmr_msgs_util.geometry import pose_from_robot_frame_error
 from nmr_msgs_util.types import ReferenceSample
 from nmr_sim.studies.scenario import Scenario
@@ -59,8 +63,17 @@ class Figure:
     cases: List[str] = field(default_factory=list)
 
 
+#: the laws as published: no large-error regime (``nmr_controllers.large_error``)
+AS_PUBLISHED = dataclasses.asdict(OFF)
+
+
 def _lockstep(**fields) -> Scenario:
+    if getattr(law_class(fields['controller']), 'tracks_path', True):
+        fields['controller_parameters'] = {**AS_PUBLISHED, **fields.get('controller_parameters', {})}
     return Scenario(**{'lockstep': True, 'recorded_topics': TOPICS, 'compress': True, **fields})
+
+
+_KANAYAMA = dataclasses.asdict(KANAYAMA_1990)   # Kanayama's own gains (App. C), not the defaults
 
 
 def _geometric(k: float) -> Dict[str, object]:
@@ -88,7 +101,7 @@ def cases() -> Dict[str, Case]:
             trajectory='circle', preset='paper_deadband', duration=40.0, controller_parameters=_geometric(2.0),
             # radius 0.03 m is beyond the default curvature limit (10 1/m): the paper uses it on purpose
             reference_parameters={'circle.speed': v, 'circle.yaw_rate': 1.0, 'limits.max_curvature': 100.0})
-        for law, params in (('geometric_tracker', _geometric(2.0)), ('kanayama_tracker', {})):
+        for law, params in (('geometric_tracker', _geometric(2.0)), ('kanayama_tracker', _KANAYAMA)):
             name = 'sim4' if law == 'geometric_tracker' else 'kanayama'
             add(f'seed001_{name}_v{v}', f'v_end = omega_end = {v}', controller=law, trajectory='circle',
                 preset='paper_deadband', duration=40.0, controller_parameters=params,
@@ -96,7 +109,7 @@ def cases() -> Dict[str, Case]:
     add('seed001_mart', 'geometric tracker', controller='geometric_tracker', trajectory='mart',
         preset='mart_like', duration=32.0, controller_parameters=_geometric(10.0))
     add('seed001_mart_kanayama', 'Kanayama', controller='kanayama_tracker', trajectory='mart',
-        preset='mart_like', duration=32.0)
+        preset='mart_like', duration=32.0, controller_parameters=_KANAYAMA)
 
     for variant in ('as_published', 'converging'):
         add(f'seed000_stabilizer_{variant}', variant, controller='smc_stabilizer', trajectory='setpoint',
