@@ -7,11 +7,13 @@ the new law's first command a probe drives the robot off the circle at speed
 meets a moving robot decimetres to a metre off, and its limiter starts from the
 robot's measured motion.
 
-The ideal plant: on mart_like (80 ms wheel lag, 2 rad/s^2 yaw acceleration limit)
-the 10-30 ms of transport and timer delay of a real-time DDS loop are enough for
-every law at its default gains to limit-cycle from a metre off, swapped in or
-started fresh (measured on the core loop with 3 steps of delay: 1.6-2.6 m); that
-is a tuning matter (identify the plant, tune the gains), not a swap one."""
+The default plant, mart_like (80 ms wheel lag, 1 m/s^2 and 2 rad/s^2 setpoint rate
+limits, wheel speed limit, deadbands, noise), behind the 10-30 ms of transport and
+timer delay of a real-time DDS loop. There every law at its bare default gains
+limit-cycled 1-3 m off from such a start (the rate limits cannot follow a 3 rad/s
+correction; nmr_sim/test/test_hot_swap_core.py has the mechanism on the cores);
+the controller node runs each tracking law in its large-error regime
+(nmr_controllers.large_error) and Kanayama at gains its yaw loop can follow."""
 from __future__ import annotations
 
 import dataclasses
@@ -29,7 +31,7 @@ from ros_probe import stamp_s
 pytestmark = pytest.mark.integration
 
 TRACKERS = ('geometric_tracker', 'kanayama_tracker', 'smc_tracker', 'hgo_smc_tracker')
-SETTLE_S = 12.0    # s after the new law's first command
+SETTLE_S = 16.0    # s after the new law's first command (measured: 6-14 s on mart_like)
 WINDOW_S = 4.0     # s over which it must then stay close
 BOUND_M = {'hgo_smc_tracker': 0.08}  # output feedback on the noisy 20 Hz pose; the others 0.04 m
 OVERRIDE = VelocityCommand(0.6, -0.6)
@@ -41,7 +43,7 @@ def position_error(msg: Vector3Stamped) -> float:
 
 @pytest.mark.parametrize('law', TRACKERS)
 def test_law_swapped_in_at_speed_converges(nodes, probe, law):
-    specs = {s.name: s for s in closed_loop_nodes(Scenario(trajectory='circle', preset='ideal', duration=0.0))}
+    specs = {s.name: s for s in closed_loop_nodes(Scenario(trajectory='circle', preset='mart_like', duration=0.0))}
     for spec in specs.values():
         nodes.start(spec)
     errors = probe.subscribe(Vector3Stamped, 'tracking_error', 100)

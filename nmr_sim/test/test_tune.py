@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from nmr_controllers.law_table import batch_names, law_class
+from nmr_controllers.laws.kanayama import KANAYAMA_1990
 from nmr_msgs_util.params_file import read_parameters, write_parameters
 from nmr_sim.plant import params_from_preset
 from nmr_sim.studies import trials
@@ -31,9 +32,9 @@ def cost(problem, gains):
     return candidate_cost(evaluate_chunk(problem, Chunk(gains)), 'max', 'odometry', 'worst')[0]
 
 
-def test_tuning_beats_defaults_that_lose_by_metres():
+def test_tuning_beats_the_1990_gains_that_lose_by_metres():
     problem = slow_problem()
-    default = cost(problem, {})
+    default = cost(problem, dataclasses.asdict(KANAYAMA_1990))
     result = tune(problem, search_space('kanayama_tracker'), evaluations=45, seed=0)
     assert default > 1.0                       # metres off the path, not diverged (bound 5 m)
     assert result.evaluations == 45 and result.history[-1] == result.cost
