@@ -78,11 +78,13 @@ def test_bad_launch_arguments_are_named(args, message):
 def test_each_law_help_lists_its_own_gains():
     texts = {law: ControllerNode.help(law) for law in names()}
     assert len(set(texts.values())) == len(texts)
-    assert 'k_theta = 16.0 1/m in [0.0, 1000.0]' in texts['kanayama_tracker']
+    assert 'k_theta = 6.0 1/m in [0.0, 1000.0]' in texts['kanayama_tracker']
     assert 'epsilon = 0.1 s in [0.0001, 10.0]' in texts['hgo_smc_tracker']
     assert 'goal_tolerance = 0.01 m' in texts['smc_stabilizer']
-    for text in texts.values():
+    for law, text in texts.items():
         assert 'max_linear = 1.5 m/s' in text and 'input_timeout' in text
+        # the tracking laws' large-error regime; the set-point law has none
+        assert ('max_position_error = 0.1 m' in text) == (law != 'smc_stabilizer'), law
 
 
 def test_integers_for_floats_and_misspelt_overrides(ros, capfd):
