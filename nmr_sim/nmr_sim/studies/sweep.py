@@ -45,6 +45,7 @@ from nmr_msgs_util.geometry import from_robot_frame
 from nmr_msgs_util.plots import pyplot, save
 from nmr_msgs_util.types import ReferenceSample
 from nmr_sim.batch import BATCH_LAWS, BatchPlant, batch_law, summarise_batch
+from nmr_sim.batch.montecarlo import PAPER_GAINS
 from nmr_sim.batch.plant import NUMERIC as PLANT_FIELDS
 from nmr_sim.studies.cli import OneLineErrorParser, add_batch_arguments, key_values, progress_bar
 from nmr_sim.studies.distributed import ChunkRunner, chunk_slices
@@ -229,7 +230,7 @@ def sweep_chunks(opts, axes, kinds, points, n: int, duration: float, window: flo
     chunks = []
     for c in opts.controllers:
         fields = {f.name for f in dataclasses.fields(law_class(c).Gains)}
-        gains = dict(opts.gains.get(c, {}))
+        gains = {**PAPER_GAINS.get(c, {}), **opts.gains.get(c, {})}   # the seed 001 comparison: Kanayama's 1990 gains
         gains.update({k: points[k] for k, kind in kinds.items() if kind == 'gain' and k in fields})
         overrides = {k: points[k] for k, kind in kinds.items() if kind == 'plant'}
         # every point's gains and plant values checked here, before any chunk leaves this process
