@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from nmr_controllers.interface import law_class
+from nmr_controllers.laws.kanayama import KANAYAMA_1990
 from nmr_msgs_util.params_file import read_parameters
 from nmr_sim.core_loop import run_closed_loop
 from nmr_sim.plant import DiffDrivePlant, params_from_preset
@@ -134,13 +135,14 @@ def test_twenty_random_plants_are_recovered():
     assert not failures, failures
 
 
-@pytest.mark.parametrize('law', ['kanayama_tracker', 'hgo_smc_tracker'])
-def test_a_closed_loop_run_is_recovered_within_25_percent(law):
-    """A tracker's own run on the MART path, not an excitation. (The geometric tracker's commands
-    are too smooth to tell lag from dead time: only their sum is identified, 0.138 s for 0.13.)"""
+@pytest.mark.parametrize('law, gains', [('kanayama_tracker', KANAYAMA_1990), ('hgo_smc_tracker', None)])
+def test_a_closed_loop_run_is_recovered_within_25_percent(law, gains):
+    """A tracker's own run on the MART path, not an excitation. (Smooth commands do not tell lag
+    from dead time: the geometric tracker's, or Kanayama's at its default gains, identify only their
+    sum, 0.138 s for 0.13.)"""
     truth = params_from_preset('mart_like', command_delay=DEAD_TIME)
     rec = Recording(DiffDrivePlant(truth, seed=4))
-    run_closed_loop(law_class(law)(), rec, make_reference('mart'), 60.0, DT)
+    run_closed_loop(law_class(law)() if gains is None else law_class(law)(gains), rec, make_reference('mart'), 60.0, DT)
     result = identify([rec.experiment()], base_of(truth), try_pi=False)
     print({k: result.fields[k] for k in result.std})
     check(result, truth, relative=0.25, tolerance={'deadband_linear': 0.005, 'deadband_angular': 0.25 * truth.deadband_angular},
