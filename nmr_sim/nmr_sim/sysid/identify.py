@@ -1,7 +1,8 @@
 """The identification result: the plant file's values, their uncertainty and the fit per axis.
 
 ``identify(experiments, base)`` fits the models (``fit.fit_models``; many records
-side by side: ``identify_many``) and then, on the whole records:
+side by side: ``identify_many``) and then (the prediction, the noise and R^2 on the
+whole records; the covariance and the per-axis dead times on the fit's pieces of them):
 
 * the plant file values: ``base`` (wheel radius, track width, inertia, wheel
   speed limit: not identifiable from command -> odometry, given by the user)
@@ -102,7 +103,7 @@ def _result(problem: Problem, fit: ModelFit, costs: Dict[str, float]) -> Identif
     residual = {axis: whole.measured[axis] - simulated[axis][0] for axis in AXES}
     noise, noise_std, rho = _noise(fields, residual, problem.excited, _step(problem.experiments))
     fields.update(noise)
-    std = _coordinate_std(whole, fit, rho)
+    std = _coordinate_std(fit, rho)
     std['command_delay'] = problem.step / math.sqrt(12.0)
     std.update(noise_std)
     axes = _axes(problem, fit, whole, residual, fields)
@@ -146,13 +147,15 @@ def _noise(fields, residual, excited, dt: float):
     return values, {'wheel_speed_noise': sigma / math.sqrt(2.0 * max(samples, 1.0))}, rho
 
 
-def _coordinate_std(whole, fit: ModelFit, rho: float) -> Dict[str, float]:
-    """One std per fitted field: Gauss-Newton covariance of the coordinates, mapped to the fields."""
-    r, jacobian = whole.residual(fit.x), whole.jacobian(fit.x)
+def _coordinate_std(fit: ModelFit, rho: float) -> Dict[str, float]:
+    """One std per fitted field: Gauss-Newton covariance of the coordinates (on the fit's own
+    pieces of the records, whose Jacobian the fit has), mapped to the fields."""
+    objective = fit.objective
+    r, jacobian = objective.residual(fit.x), objective.jacobian(fit.x)
     p = len(fit.x)
     variance = float(r @ r) / max(len(r) - p, 1) * (1.0 + rho) / (1.0 - rho)
     covariance = variance * np.linalg.pinv(jacobian.T @ jacobian)
-    f = field_jacobian(fit.coords, fit.x, whole.inertia)
+    f = field_jacobian(fit.coords, fit.x, objective.inertia)
     field_cov = f @ covariance @ f.T
     return {c.field: float(math.sqrt(max(field_cov[i, i], 0.0))) for i, c in enumerate(fit.coords)}
 
@@ -166,7 +169,7 @@ def _static_gain(fields, axis: str) -> float:
 
 def _axes(problem: Problem, fit: ModelFit, whole, residual, fields) -> Dict[str, Dict[str, float]]:
     delays = delay_grid(fit.delay, problem.step, REFINE, REFINE)
-    costs = whole.delay_costs(fit.x, delays)[:, 0, :]          # (axis, delay)
+    costs = fit.objective.delay_costs(fit.x, delays)[:, 0, :]   # (axis, delay), on the fit's pieces
     out = {}
     for i, axis in enumerate(AXES):
         if axis not in problem.excited:
