@@ -108,6 +108,7 @@ def test_every_preset_is_recovered_from_a_60_s_excitation(presets, preset):
     else:
         check(result, truth)
     assert result.axes['v']['r2'] > 0.95 and result.axes['omega']['r2'] > 0.9, result.axes
+    assert all(np.isfinite(std) and std < 0.2 * max(abs(result.fields[k]), 1.0) for k, std in result.std.items()), result.std
 
 
 def draw(rng):
@@ -222,3 +223,20 @@ def test_bad_input_is_one_error_line(tmp_path, capsys, case, message):
     err = capsys.readouterr().err
     assert exit_.value.code == 2 and err.count('\n') == 1 and 'identify: error:' in err and message in err, err
     assert not (tmp_path / 'plant.yaml').exists()
+
+
+def test_field_jacobian_moves_one_coordinate_at_a_time():
+    """Plain coordinates map to themselves, negative ones included (an odometry error of -1 %);
+    per-inertia ones scale by J; the deadband of a first-order fit does not depend on its lag."""
+    from nmr_sim.sysid.model import coordinates, field_jacobian
+    coords = coordinates('pi', ('v', 'omega'))
+    names = [c.field for c in coords]
+    x = np.array([5.0, 25.0, 2.0, 0.2, -0.01, 0.03, 0.05, 0.1, 2.0, 0.7])
+    jacobian = field_jacobian(coords, x, inertia=0.05)
+    expected = np.diag([0.05 if c.kind == 'per_inertia' else 1.0 for c in coords])
+    limits = [names.index('accel_limit_v'), names.index('accel_limit_omega')]
+    np.testing.assert_allclose(np.delete(np.delete(jacobian, limits, 0), limits, 1),
+                               np.delete(np.delete(expected, limits, 0), limits, 1), rtol=1e-6, atol=1e-9)
+    for i in limits:   # inverse coordinates: d(1/u)/du = -1/u^2, nothing else moves
+        np.testing.assert_allclose(jacobian[i, i], -1.0 / x[i] ** 2, rtol=1e-5)
+        assert np.count_nonzero(np.abs(jacobian[i]) > 1e-9) == 1

@@ -125,13 +125,11 @@ def from_fields(coords: Sequence[Coordinate], fields: Dict[str, float], inertia:
 
 
 def field_jacobian(coords: Sequence[Coordinate], x: np.ndarray, inertia: float) -> np.ndarray:
-    """d field / d coordinate (p, p) at ``x`` by central differences of ``to_fields``
-    (one-sided at 0; a limit that is off has no sensitivity)."""
+    """d field / d coordinate (p, p) at ``x`` by central differences of ``to_fields``, one
+    coordinate moved at a time (one-sided at its lower bound; a limit that is off has no sensitivity)."""
     h = 1e-6 * np.maximum(np.abs(x), np.array([c.scale for c in coords]))
-    points = np.vstack((x + np.diag(h), np.maximum(x - np.diag(h), 0.0)))
-    values = to_fields(coords, points, inertia)
+    plus, minus = x + h, np.maximum(x - h, np.array([c.lower for c in coords]))
+    eye = np.eye(len(x), dtype=bool)
+    values = to_fields(coords, np.vstack((np.where(eye, plus, x), np.where(eye, minus, x))), inertia)
     p = len(x)
-    out = np.empty((p, p))
-    for i, c in enumerate(coords):
-        out[i] = (values[c.field][:p] - values[c.field][p:]) / (x + h - np.maximum(x - h, 0.0))
-    return out
+    return np.array([(values[c.field][:p] - values[c.field][p:]) / (plus - minus) for c in coords])
