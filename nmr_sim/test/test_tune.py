@@ -103,11 +103,23 @@ def test_a_generation_in_chunks_gives_the_figures_of_one_batch():
                             duration=3.0, settle_time=1.0)
     gains = {'k_x': np.array([1.0, 2.0, 3.0, 4.0]), 'k_z': np.array([4.0, 3.0, 2.0, 1.0])}
     whole = evaluate_chunk(problem, Chunk(gains))
-    halves = join(evaluate_chunk(problem, Chunk({k: v[i:i + 2] for k, v in gains.items()}, i, 4)) for i in (0, 2))
+    halves = join(evaluate_chunk(problem, Chunk({k: v[i:i + 2] for k, v in gains.items()})) for i in (0, 2))
     for name in trials.ERRORS:
         for key in trials.FIGURES:
             assert np.array_equal(whole.error(name)[key], halves.error(name)[key]), (name, key)
     assert whole.odometry['max'].std() > 0.0   # noisy, distinct candidates: the equality means something
+
+
+def test_every_candidate_sees_the_same_noise_on_a_draw():
+    """Common random numbers: equal gains anywhere in a generation give equal figures on the
+    noisy harsh plant (a candidate's place changed its disturbance before), and each draw its own."""
+    params = params_from_preset('harsh', max_substep=0.01)
+    problem = TuningProblem('geometric_tracker', params, {'deadband_linear': np.array([0.05, 0.05])}, 2,
+                            duration=3.0, settle_time=1.0)
+    figures = evaluate_chunk(problem, Chunk({'k_x': np.array([2.0, 3.0, 2.0])}))
+    error = figures.odometry['max']
+    assert np.array_equal(error[0], error[2]) and not np.array_equal(error[0], error[1])
+    assert error[0, 0] != error[0, 1]   # equal draws, different noise rows
 
 
 def test_every_batch_law_has_a_search_box_inside_its_declared_ranges():

@@ -26,7 +26,9 @@ robots, seeded like the single plant's (``SeedSequence(seed).spawn(2)[0]``)
 and drawn as ``standard_normal((total, 2))`` per substep while any robot has
 noise, of which this plant keeps rows ``offset .. offset + N`` (``population =
 (offset, total)``, default (0, N)): N robots run in chunks draw exactly what one
-batch of all of them would. For N = 1 this is the single plant's stream, so a
+batch of all of them would. ``population = (rows, total)`` gives each robot its
+row (robots may share one: common random numbers, e.g. every gain candidate of a
+tuner on draw d sees the noise of row d). For N = 1 this is the single plant's stream, so a
 single robot agrees with ``DiffDrivePlant`` even with noise; ``measure_pose``
 (the pose sensor of output-feedback laws) draws ``(total, 3)`` from the second
 stream, as the single plant.
@@ -133,6 +135,24 @@ def _rate_limited(current, target, max_delta, mask, all_on: bool, any_on: bool, 
     return np.where(mask, end, target), np.where(mask, mid, target)
 
 
+def _population_rows(population, n: int):
+    """(rows, total) of ``population``: (offset, total) -> rows offset .. offset + n; (index
+    array (n,), total) -> those rows (robots may share one); None -> all n rows of n."""
+    if population is None:
+        return slice(0, n), n
+    first, total = population[0], int(population[1])
+    if np.ndim(first) == 0:
+        offset = int(first)
+        rows = slice(offset, offset + n)
+        valid = offset >= 0 and offset + n <= total
+    else:
+        rows = np.asarray(first, dtype=int)
+        valid = rows.shape == (n,) and bool(np.all((rows >= 0) & (rows < total)))
+    if not valid:
+        raise ValueError(f'population {population!r} does not hold {n} robots')
+    return rows, total
+
+
 class BatchPlant:
     """N plants; see the module docstring.
 
@@ -150,10 +170,7 @@ class BatchPlant:
         self.n = n = len(p['wheel_radius'])
         self.max_substep = float(p['max_substep'])
         self.scale_mode = p['wheel_limit_mode'] == 'scale'
-        offset, total = (0, n) if population is None else (int(population[0]), int(population[1]))
-        if offset < 0 or offset + n > total:
-            raise ValueError(f'population (offset, total) = {population!r} does not hold {n} robots')
-        self._rows, self._total = slice(offset, offset + n), total
+        self._rows, self._total = _population_rows(population, n)
         pose = np.zeros((n, 3)) if initial_pose is None else np.array(
             np.broadcast_to(np.asarray(initial_pose, dtype=float), (n, 3)))
         if not np.all(np.isfinite(pose)):

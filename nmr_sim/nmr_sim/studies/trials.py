@@ -3,10 +3,10 @@
 ``evaluate_chunk(problem, chunk)`` runs the chunk's C candidates on all D
 plant draws of ``problem`` as ONE ``BatchPlant`` of C x D robots (robot
 ``c * D + d`` is candidate c on draw d) and returns per-pair figures of
-shape (C, D). A chunk is candidates ``first .. first + C`` of a generation
-of ``total``: its robots draw the plant noise of those rows of the
-generation's population (``BatchPlant(population=...)``), so a generation
-cut into chunks gives exactly the figures of one batch. It is a function of
+shape (C, D). A chunk is any C candidates of a generation; every candidate on draw d sees the plant noise of row d
+(common random numbers, ``BatchPlant(population=...)``): candidates are
+compared on the same disturbance, ``compare`` shows what the search saw,
+and a generation cut into chunks gives exactly the figures of one batch. It is a function of
 the chunk alone (the problem is plain, picklable data), so chunks can run
 anywhere (a process pool, dask) and be joined with ``join``.
 
@@ -139,11 +139,9 @@ class _Trial:
 
 
 class Chunk(NamedTuple):
-    """Candidates ``first .. first + C`` of a generation of ``total``: gain name -> scalar or (C,)."""
+    """C candidates of a generation (any of its slices): gain name -> scalar or (C,)."""
 
     gains: Mapping[str, object]
-    first: int = 0
-    total: int = 0    # 0: the chunk is the whole generation
 
     @property
     def size(self) -> int:
@@ -169,7 +167,9 @@ def evaluate_chunk(problem: TuningProblem, chunk: Chunk,
     start = reference.sample(np.zeros(1))
     pose = (float(start.x[0]), float(start.y[0]), float(start.yaw[0]))
     overrides = {name: np.tile(np.asarray(values, dtype=float), c) for name, values in problem.draws.items()}
-    population = (chunk.first * d, (chunk.total or c) * d)
+    # common random numbers: candidate c on draw d sees the noise of row d, whatever c, its chunk or
+    # its place in the generation, so candidates are compared on the same disturbance
+    population = (np.tile(np.arange(d), c), d)
     plant = BatchPlant(problem.params, c * d, pose, seed=problem.seed, population=population, **overrides)
     trial = _Trial(batch_law(problem.law, c * d, per_robot), plant, problem)
     # summarise_batch drives the loop; the trial's meters count the steps the law computes

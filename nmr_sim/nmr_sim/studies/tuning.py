@@ -97,8 +97,7 @@ def split(gains: Mapping[str, object], size: int) -> List[Chunk]:
     size = size or n
     cut = (lambda value, start: value if isinstance(value, str) or np.ndim(value) == 0
            else value[start:start + size])
-    return [Chunk({name: cut(value, start) for name, value in gains.items()}, start, n)
-            for start in range(0, n, size)]
+    return [Chunk({name: cut(value, start) for name, value in gains.items()}) for start in range(0, n, size)]
 
 
 class TuneResult(NamedTuple):
