@@ -148,6 +148,11 @@ def _spin(executor) -> None:
         executor.spin()
     except ExternalShutdownException:
         pass
+    except RuntimeError:
+        # the shutdown can land while the executor builds its wait set: RCLError "context is
+        # not valid" instead of ExternalShutdownException (as in node_main); a real error otherwise
+        if executor.context.ok():
+            raise
 
 
 def select_topics(available: Dict[str, TopicInfo], wanted: Optional[Sequence[str]]) -> List[str]:

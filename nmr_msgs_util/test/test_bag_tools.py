@@ -18,7 +18,7 @@ from nmr_msgs_util.bag_io import TYPESTORE, BagError, read_messages
 from nmr_msgs_util.errors import NmrError
 from nmr_msgs_util.mcap_bag import RawMessage, SplitBagWriter, iter_raw
 from nmr_msgs_util.metrics import missed_steps, settling_time
-from nmr_msgs_util.play import ClockTick, header_stamp_ns, make_schedule, parse_ahead, parse_remaps, playback_events
+from nmr_msgs_util.play import ClockTick, _spin, header_stamp_ns, make_schedule, parse_ahead, parse_remaps, playback_events
 from nmr_msgs_util.recover import recover
 from nmr_msgs_util import report
 
@@ -99,6 +99,23 @@ def test_play_argument_parsers_reject_malformed_input():
     for bad in (['reference'], ['reference:-1'], ['reference:x']):
         with pytest.raises(NmrError):
             parse_ahead(bad)
+
+
+class _RacingExecutor:
+    """An executor whose spin fails as rclpy's does when a SIGINT shuts its context down mid-spin."""
+
+    def __init__(self, context_ok: bool):
+        self.context = type('Context', (), {'ok': lambda _self: context_ok})()
+
+    def spin(self):
+        from rclpy._rclpy_pybind11 import RCLError
+        raise RCLError('failed to initialize wait set: the given context is not valid')
+
+
+def test_player_thread_ends_quietly_when_shutdown_races_its_wait_set():
+    _spin(_RacingExecutor(context_ok=False))  # Ctrl-C of play --loop --clock printed this traceback
+    with pytest.raises(RuntimeError, match='wait set'):
+        _spin(_RacingExecutor(context_ok=True))  # with the context still valid it is a real error
 
 
 # -- report -------------------------------------------------------------------
