@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import warnings
 
 import numpy as np
 import pytest
@@ -19,6 +20,7 @@ from nmr_sim.studies.plant_draws import load_plant, read_uncertainty
 from nmr_sim.sysid.excitation import excitation
 from nmr_sim.sysid.experiment import make_experiment
 from nmr_sim.sysid.identify import identify, identify_many
+from nmr_sim.sysid.simulate import simulate
 from nmr_msgs_util.types import VelocityCommand
 
 DT = 0.01
@@ -84,6 +86,20 @@ def check(result, truth, relative=0.10, tolerance=TOLERANCE, dead_time=STEP):
     for name, tol in tolerance.items():
         assert abs(f[name] - getattr(truth, name)) <= tol, (name, f[name], getattr(truth, name))
     assert abs(f['command_delay'] - truth.command_delay) <= dead_time + 1e-9, (f['command_delay'], truth.command_delay)
+
+
+def test_a_diverging_candidate_is_simulated_without_numpy_warnings():
+    """A PI loop far too stiff for the wheel overflows; the fit clips it (objective.DIVERGED).
+    identify printed five RuntimeWarnings of plant/signal_path.py on a mart_like excite bag."""
+    n = 200
+    record = make_experiment(np.arange(1, n + 1) * DT, np.zeros(n), np.zeros(n), np.arange(1, n + 1) * DT,
+                             np.arange(n) * DT, np.full(n, 0.5), np.full(n, 0.5), 'steps')
+    base = params_from_preset('ideal', inner_loop='pi', pi_kp=1.0, pi_ki=1.0, max_substep=STEP)
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        (v, _), = simulate(base, {'pi_kp': np.array([0.2, 1000.0]), 'pi_ki': np.array([1.0, 1e6])}, [record])
+    assert np.all(np.isfinite(v[0])) and abs(v[0, -1] - 0.5) < 0.05, v[0, -1]   # the sane candidate tracks
+    assert not np.all(np.isfinite(v[1])), v[1, -5:]                             # the stiff one diverged
 
 
 PRESET_CASES = ('ideal', 'paper_deadband', 'mart_like', 'harsh')

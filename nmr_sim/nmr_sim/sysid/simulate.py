@@ -63,9 +63,12 @@ def _run(base: PlantParams, candidates: Candidates, dt: np.ndarray, v_cmd: np.nd
         candidates = {**candidates, 'command_delay': np.maximum(delay - shift * dt[0], 0.0)}
     plant = BatchPlant(base, n, **candidates, wheel_speed_noise=0.0)
     v, omega = np.empty((n, steps)), np.empty((n, steps))
-    for k in range(steps):
-        plant.step(v_cmd[:, k], omega_cmd[:, k], dt[k])
-        v[:, k], omega[:, k] = plant.odometry_twist()
+    # a fit tries candidates that diverge (a PI loop far too stiff): their odometry overflows to
+    # inf/nan, which the objective clips to DIVERGED; numpy's warnings about it are not the user's
+    with np.errstate(over='ignore', invalid='ignore'):
+        for k in range(steps):
+            plant.step(v_cmd[:, k], omega_cmd[:, k], dt[k])
+            v[:, k], omega[:, k] = plant.odometry_twist()
     return (shifted(v, shift), shifted(omega, shift)) if shift.any() else (v, omega)
 
 
