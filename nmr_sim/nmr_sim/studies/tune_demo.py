@@ -10,9 +10,10 @@ slip, miscalibrated odometry, noise) standing in for it:
 3. **tune**: every batch law on ``plant.yaml`` along the MART path -> ``gains_<law>.yaml``;
 4. **verify** over DDS in lockstep on the harsh plant, MART path: every law with its
    default gains and with ``--params-file gains_<law>.yaml``, each run recorded;
-5. **report** from those bags: the error each controller can measure (odometry
-   against the reference, what it publishes as ``tracking_error``) and the true
-   error (ground truth), max after ``--settle-time`` s, default vs tuned.
+5. **report** from those bags: the error each controller can measure (its own
+   ``tracking_error``: odometry against the reference, the pose sensor for the HGO
+   tracker) and the true error (ground truth), max after ``--settle-time`` s,
+   default vs tuned.
 
 Each step is the suite's own command line, printed before it runs. Outputs in
 ``--out``: the bags, the parameters files, ``report.json`` and ``report.txt``.
@@ -20,14 +21,18 @@ Each step is the suite's own command line, printed before it runs. Outputs in
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
+import math
 import subprocess
 import sys
 import time
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence
 
+import numpy as np
+
+from nmr_msgs_util.bag_io import read_messages
+from nmr_msgs_util.conversions import NS_PER_S, stamp_to_ns
 from nmr_msgs_util.errors import NmrError
 from nmr_msgs_util.metrics import tracking_metrics
 from nmr_msgs_util.series import load_run
@@ -91,6 +96,25 @@ def identify_and_tune(out: Path, bag: Path, laws: Sequence[str], evaluations: in
     return gains
 
 
+def measured_error(bag: Path, settle: float) -> np.ndarray:
+    """|p - p_ref| (m) of the controller's own ``tracking_error`` (what it measures: odometry, or
+    the pose sensor of the HGO tracker) stamped ``settle`` s or more after the reference's start."""
+    stamps, errors, start = [], [], None
+    for m in read_messages(bag, ['/tracking_error', '/reference']):
+        t = stamp_to_ns(m.message.header.stamp) / NS_PER_S
+        if m.topic == '/reference':
+            start = t if start is None else min(start, t)
+        else:
+            stamps.append(t)
+            errors.append(math.hypot(m.message.vector.x, m.message.vector.y))
+    if start is None or not errors:
+        raise NmrError(f'{bag}: no reference or tracking_error messages')
+    errors = np.array(errors)[np.array(stamps) - start >= settle]
+    if not len(errors):
+        raise NmrError(f'{bag}: no tracking_error after the settle time')
+    return errors
+
+
 def verify(out: Path, gains: Dict[str, Path], settle: float, domain: int) -> Dict[str, Dict[str, float]]:
     """Steps 4 and 5: each law, default and tuned, over DDS in lockstep on harsh; figures from the bags."""
     figures: Dict[str, Dict[str, float]] = {}
@@ -105,11 +129,10 @@ def verify(out: Path, gains: Dict[str, Path], settle: float, domain: int) -> Dic
                   f'preset:={PRESET} lockstep:=true bag:={bag}'
                   + (f'  # controller --params-file {params_file}' if params_file else ''), flush=True)
             run_scenario(scenario, domain, out / 'logs' / bag.name, timeout=900.0)
-            run = load_run(bag)
-            measured = tracking_metrics(dataclasses.replace(run, ground_truth=run.odom), settle_time=settle)
-            truth = tracking_metrics(run, settle_time=settle)
-            figures[f'{law}/{kind}'] = {'measured_max_m': measured['max_position_error_m'],
-                                        'measured_rms_m': measured['rms_position_error_m'],
+            measured = measured_error(bag, settle)
+            truth = tracking_metrics(load_run(bag), settle_time=settle)
+            figures[f'{law}/{kind}'] = {'measured_max_m': float(measured.max()),
+                                        'measured_rms_m': float(np.sqrt(np.mean(measured ** 2))),
                                         'true_max_m': truth['max_position_error_m'],
                                         'true_rms_m': truth['rms_position_error_m']}
     return figures
