@@ -204,7 +204,7 @@ def bench_distributed(t: Table, work: Path, quick: bool):
     with ChunkRunner(workers=2) as runner:
         start_up = time.perf_counter() - started
         # warm-up: every worker imports the simulator (a cluster that is reused has done so)
-        monte_carlo(runs=1000, controllers=law, duration=0.5, runner=runner, chunk_size=500)
+        monte_carlo(runs=1000, controllers=law, duration=0.5, settle_time=0.0, runner=runner, chunk_size=500)
         times = {k: [] for k in ('mc1', 'mc2', 'sw1', 'sw2', 'cpu1', 'cpu2')}
         for _ in range(repeat):
             cpu = time.process_time()
