@@ -58,6 +58,9 @@ def test_bad_start_up_parameters_are_refused_with_one_error_line(nodes):
     assert not failures, failures
 
 
+AHEAD = 0.05   # m
+
+
 def test_live_parameter_changes_respect_read_only_and_ranges(nodes, probe):
     # a long input timeout: the probe publishes no inputs while it waits for a service answer
     nodes.start(NodeSpec(*CONTROLLER, 'controller', {'rate': 50.0, 'input_timeout': 30.0}))
@@ -82,8 +85,9 @@ def test_live_parameter_changes_respect_read_only_and_ranges(nodes, probe):
     assert probe.get_parameters('controller', ['k_x', 'max_linear']) == [0.3, 1.5]
 
     # the accepted gain is the one the law uses: robot at rest at the origin, a resting
-    # reference 1 m ahead -> geometric law v = v_ref + k_x * 1 m = k_x * 1 m
-    # (at rest, so the buffer's extrapolation to the state stamp does not move it)
+    # reference AHEAD m ahead -> geometric law v = v_ref + k_x * AHEAD = k_x * AHEAD (AHEAD is
+    # inside the large-error regime's max_position_error: the law sees the error as it is;
+    # at rest, so the buffer's extrapolation to the state stamp does not move it)
     odom = probe.publisher(Odometry, 'odom')
     ref = probe.publisher(Odometry, 'reference', 50)
     cmds = probe.subscribe(TwistStamped, 'cmd_vel', 100)
@@ -91,17 +95,17 @@ def test_live_parameter_changes_respect_read_only_and_ranges(nodes, probe):
     def publish():
         now = probe.now_ns()
         odom.publish(conv.make_odometry(now, 'odom', 'base_link', 0.0, 0.0, 0.0, 0.0, 0.0))
-        ref.publish(conv.make_odometry(now, 'odom', 'reference', 1.0, 0.0, 0.0, 0.0, 0.0))
+        ref.publish(conv.make_odometry(now, 'odom', 'reference', AHEAD, 0.0, 0.0, 0.0, 0.0))
 
     def settles_at(v):
         return lambda ms: len(ms) >= 3 and all(m.twist.linear.x == pytest.approx(v, abs=1e-6) for m in ms[-3:])
-    assert probe.collect(cmds, settles_at(0.3), every=publish), cmds.messages[-1:]
+    assert probe.collect(cmds, settles_at(0.3 * AHEAD), every=publish), cmds.messages[-1:]
     assert refused('controller', k_x=0.6) == [False]
     cmds.clear()
-    assert probe.collect(cmds, settles_at(0.6), timeout=5.0, every=publish), cmds.messages[-1:]
+    assert probe.collect(cmds, settles_at(0.6 * AHEAD), timeout=5.0, every=publish), cmds.messages[-1:]
     assert refused('controller', k_x=-0.6) == [True]
     cmds.clear()
     probe.spin_until(lambda: False, timeout=0.3, every=publish)
     seen = [(m.twist.linear.x, m.twist.angular.z) for m in cmds.messages]
-    assert seen and all(v == pytest.approx(0.6, abs=1e-6) for v, _ in seen), seen
+    assert seen and all(v == pytest.approx(0.6 * AHEAD, abs=1e-6) for v, _ in seen), seen
     nodes.check_alive()
