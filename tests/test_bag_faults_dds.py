@@ -2,11 +2,12 @@
 the tools meet oversized input with a one-line error and bounded memory."""
 from __future__ import annotations
 
+import os
 import random
-import resource
 import shutil
 import signal
 import subprocess
+import threading
 from pathlib import Path
 
 import pytest
@@ -50,6 +51,22 @@ def test_recorder_signalled_at_a_random_moment_keeps_every_received_message(doma
     assert f'bag closed: {len(numbers)} messages' in log
 
 
+def _run_measured(command, err_path, timeout: float = 120.0):
+    """(exit code, stderr, peak RSS MB) of one command: its own peak (os.wait4), not the largest
+    of every child this test process ever had (RUSAGE_CHILDREN: an earlier test's 1 GB child)."""
+    with open(err_path, 'w+') as err:
+        proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=err, stdin=subprocess.DEVNULL)
+        timer = threading.Timer(timeout, proc.kill)
+        timer.start()
+        try:
+            _, status, usage = os.wait4(proc.pid, 0)
+        finally:
+            timer.cancel()
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        err.seek(0)
+        return proc.returncode, err.read(), usage.ru_maxrss / 1024
+
+
 def test_oversized_input_fails_fast_with_one_line_error_and_bounded_memory(tmp_path):
     # a 4 GiB sparse bag (no disk used): a real bag's metadata.yaml, its .mcap replaced by zeros
     sample = SAMPLES / 'seed001_mart'
@@ -62,13 +79,11 @@ def test_oversized_input_fails_fast_with_one_line_error_and_bounded_memory(tmp_p
     with open(lone, 'wb') as f:
         f.truncate(4 * 1024 ** 3)
     for tool, target in (('report', bag), ('play', bag), ('recover', lone), ('recover', bag)):
-        before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-        result = subprocess.run([str(executable_path('nmr_msgs_util', tool)), str(target),
-                                 *(('-o', str(tmp_path / f'out_{tool}_{target.name}')) if tool != 'play' else ())],
-                                capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL)
-        peak_mb = max(before, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss) / 1024
-        lines = [line for line in result.stderr.splitlines() if line.strip()]
-        assert result.returncode != 0 and 'Traceback' not in result.stderr, (tool, result.stderr[-500:])
+        code, stderr, peak_mb = _run_measured([str(executable_path('nmr_msgs_util', tool)), str(target),
+                                               *(('-o', str(tmp_path / f'out_{tool}_{target.name}'))
+                                                 if tool != 'play' else ())], tmp_path / f'{tool}.err')
+        lines = [line for line in stderr.splitlines() if line.strip()]
+        assert code != 0 and 'Traceback' not in stderr, (tool, stderr[-500:])
         assert len(lines) == 1 and lines[0].startswith('error: '), (tool, lines)
         # a 4 GiB file is never loaded: a process peaks far below its size
         assert peak_mb < 400, (tool, peak_mb)

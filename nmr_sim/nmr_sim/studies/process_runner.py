@@ -198,18 +198,28 @@ class ProcessGroup:
                 for name, proc in self.processes.items()}
 
 
+TERM_GRACE_S = 5.0   # s a node gets after SIGTERM, the second request
+
+
 def reap(proc: subprocess.Popen, timeout: float) -> int:
-    """Wait ``timeout`` s for a signalled process, then SIGABRT, SIGKILL; its exit code."""
+    """Wait ``timeout`` s for a signalled process, then SIGTERM, SIGABRT, SIGKILL; its exit code."""
     try:
         proc.wait(timeout)
     except subprocess.TimeoutExpired:
-        # a node that ignores SIGINT: SIGABRT makes its faulthandler (run_node) log where
-        # it hangs, then SIGKILL
-        signal_group(proc, signal.SIGABRT)
-        try:
-            proc.wait(2.0)
-        except subprocess.TimeoutExpired:
-            pass
+        # as ros2 launch does (sigterm_timeout): a second request. rclpy can miss a SIGINT that
+        # lands while its executor builds a wait set (seen: a recorder or reference node still in
+        # _wait_for_ready_callbacks 10 s after the SIGINT, its bag unclosed); SIGTERM wakes it
+        # into the same clean shutdown. Then SIGABRT, whose faulthandler (run_node) logs where
+        # a node hangs, then SIGKILL.
+        for sig, grace in ((signal.SIGTERM, TERM_GRACE_S), (signal.SIGABRT, 2.0)):
+            if proc.poll() is not None:
+                break
+            signal_group(proc, sig)
+            try:
+                proc.wait(grace)
+                break
+            except subprocess.TimeoutExpired:
+                pass
     signal_group(proc, signal.SIGKILL)  # the stragglers, and any orphans left in its group
     proc.wait()
     return proc.returncode
