@@ -2,12 +2,11 @@
 the tools meet oversized input with a one-line error and bounded memory."""
 from __future__ import annotations
 
-import os
 import random
 import shutil
 import signal
 import subprocess
-import threading
+import sys
 from pathlib import Path
 
 import pytest
@@ -51,20 +50,21 @@ def test_recorder_signalled_at_a_random_moment_keeps_every_received_message(doma
     assert f'bag closed: {len(numbers)} messages' in log
 
 
-def _run_measured(command, err_path, timeout: float = 120.0):
-    """(exit code, stderr, peak RSS MB) of one command: its own peak (os.wait4), not the largest
-    of every child this test process ever had (RUSAGE_CHILDREN: an earlier test's 1 GB child)."""
-    with open(err_path, 'w+') as err:
-        proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=err, stdin=subprocess.DEVNULL)
-        timer = threading.Timer(timeout, proc.kill)
-        timer.start()
-        try:
-            _, status, usage = os.wait4(proc.pid, 0)
-        finally:
-            timer.cancel()
-        proc.returncode = os.waitstatus_to_exitcode(status)
-        err.seek(0)
-        return proc.returncode, err.read(), usage.ru_maxrss / 1024
+# runs argv[1:], passes its stderr and exit code on, prints its peak RSS (kB): a small launcher's
+# child, so the figure is the tool's own (a child forked from this test process, ~1 GB after the
+# suite's earlier tests, counts the pages it shared before exec; RUSAGE_CHILDREN here, the largest
+# child this process ever had)
+_MEASURED = ('import resource, subprocess, sys\n'
+             'code = subprocess.run(sys.argv[1:], stdin=subprocess.DEVNULL).returncode\n'
+             'print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)\n'
+             'sys.exit(code)\n')
+
+
+def _run_measured(command, timeout: float = 120.0):
+    """(exit code, stderr, peak RSS MB) of one command."""
+    result = subprocess.run([sys.executable, '-c', _MEASURED, *command], capture_output=True, text=True,
+                            timeout=timeout, stdin=subprocess.DEVNULL)
+    return result.returncode, result.stderr, int(result.stdout.split()[-1]) / 1024
 
 
 def test_oversized_input_fails_fast_with_one_line_error_and_bounded_memory(tmp_path):
@@ -81,7 +81,7 @@ def test_oversized_input_fails_fast_with_one_line_error_and_bounded_memory(tmp_p
     for tool, target in (('report', bag), ('play', bag), ('recover', lone), ('recover', bag)):
         code, stderr, peak_mb = _run_measured([str(executable_path('nmr_msgs_util', tool)), str(target),
                                                *(('-o', str(tmp_path / f'out_{tool}_{target.name}'))
-                                                 if tool != 'play' else ())], tmp_path / f'{tool}.err')
+                                                 if tool != 'play' else ())])
         lines = [line for line in stderr.splitlines() if line.strip()]
         assert code != 0 and 'Traceback' not in stderr, (tool, stderr[-500:])
         assert len(lines) == 1 and lines[0].startswith('error: '), (tool, lines)
