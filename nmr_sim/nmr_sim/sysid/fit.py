@@ -181,16 +181,13 @@ def _polish(problem: Problem, fit: ModelFit, rounds: int = 3) -> ModelFit:
     return fit
 
 
-AXIS = {'deadband_linear': 'v', 'deadband_angular': 'omega', 'accel_limit_v': 'v', 'accel_limit_omega': 'omega'}
-
-
 def _start(problem: Problem, loop: str, coords, loop_values: np.ndarray, x: np.ndarray) -> tuple:
     """A model's start (x, dead time): ``x`` with its first coordinates set to each row of
     ``loop_values`` (the wheel loop's), times the acceleration limits (``starts.limit_starts``,
     and x's own where on), times the dead times in [0, ``START_DELAYS``]; the same limit index on
     both axes: each axis costs little of the other's limit, so each keeps its own best. One batch."""
     limits = [i for i, c in enumerate(coords) if c.field in LIMITS]
-    grids = [np.concatenate(([x[i]] if x[i] > 0.0 else [], limit_starts(problem.experiments, AXIS[coords[i].field])))
+    grids = [np.concatenate(([x[i]] if x[i] > 0.0 else [], limit_starts(problem.experiments, coords[i].axis)))
              for i in limits]
     levels = max([len(g) for g in grids] + [1])
     rows = len(loop_values)
@@ -204,7 +201,7 @@ def _start(problem: Problem, loop: str, coords, loop_values: np.ndarray, x: np.n
     t, d = np.unravel_index(int(np.argmin(per_axis.sum(axis=0))), per_axis.shape[1:])
     x0 = xs[t * levels].copy()
     for i in limits:
-        row = 0 if coords[i].field == 'accel_limit_v' else 1
+        row = 0 if coords[i].axis == 'v' else 1
         x0[i] = xs[t * levels + int(np.argmin(costs[row, t, :, d])), i]
     return x0, float(delays[d])
 
@@ -218,7 +215,7 @@ def _fit_from_start(problem: Problem, loop: str, coords, x0: np.ndarray, delay: 
 def fit_first_order(problem: Problem) -> ModelFit:
     """The first-order model from the lags ``TAUS``, the deadbands of held commands (``_start``)."""
     coords = coordinates('first_order', problem.excited)
-    x = np.array([steady_deadband(problem.experiments, AXIS[c.field]) if c.field.startswith('deadband')
+    x = np.array([steady_deadband(problem.experiments, c.axis) if c.field.startswith('deadband')
                   else 0.0 if c.field in LIMITS else c.start for c in coords])   # limits: from the grid only
     x0, delay = _start(problem, 'first_order', coords, np.array(TAUS)[:, None], x)
     return _fit_from_start(problem, 'first_order', coords, x0, delay)

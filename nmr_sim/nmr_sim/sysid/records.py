@@ -21,8 +21,9 @@ from typing import Dict, List, Optional, Tuple
 
 import numpy as np
 
-from nmr_msgs_util.bag_io import BagError, read_messages
+from nmr_msgs_util.bag_io import read_messages
 from nmr_msgs_util.errors import NmrError
+from nmr_msgs_util.mcap_bag import bag_topics
 
 from .experiment import Experiment, make_experiment
 
@@ -30,16 +31,6 @@ ODOMETRY = 'nav_msgs/msg/Odometry'
 COMMANDS = ('geometry_msgs/msg/TwistStamped', 'geometry_msgs/msg/Twist')
 MIN_SAMPLES = 100      # odometry samples a record needs
 MIN_DURATION = 5.0     # s of odometry a record needs
-
-
-def _topics(path: Path) -> Dict[str, str]:
-    """Topic -> message type of a bag (from its metadata, without reading messages)."""
-    from rosbags.rosbag2 import Reader
-    try:
-        with Reader(path) as reader:
-            return {c.topic: c.msgtype for c in reader.connections}
-    except Exception as exc:   # rosbags raises several unrelated types for bad input
-        raise BagError(f'{path}: not a readable rosbag2 bag ({type(exc).__name__}: {exc})') from None
 
 
 def _pick(topics: Dict[str, str], types, last: str, given: Optional[str], what: str, path: Path) -> str:
@@ -68,7 +59,7 @@ def read_record(path, odom_topic: Optional[str] = None, cmd_topic: Optional[str]
     """The ``Experiment`` of one bag (see the module docstring); NmrError (one line) if the bag
     has no usable command or odometry, is too short, or never moves."""
     path = Path(path)
-    topics = _topics(path)
+    topics = {t: info.msgtype for t, info in bag_topics(path).items()}
     odom = _pick(topics, (ODOMETRY,), 'odom', odom_topic, 'odometry', path)
     cmd = _pick(topics, COMMANDS, 'cmd_vel', cmd_topic, 'cmd_vel', path)
     odometry: List[Tuple[float, float, float, float]] = []

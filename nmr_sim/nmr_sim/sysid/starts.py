@@ -12,12 +12,12 @@ from typing import Sequence
 import numpy as np
 
 from .experiment import Experiment
+from .model import field_range
 
-MAX_DEAD_TIME = 2.0   # s, PlantParams.command_delay's upper limit
 LIMIT_FRACTIONS = (0.25, 0.5, 0.75, 0.95)   # of the commands' own rate: acceleration limits tried
 
 
-def delay_grid(centre: float, step: float, below: int, above: int, max_delay: float = MAX_DEAD_TIME) -> np.ndarray:
+def delay_grid(centre: float, step: float, below: int, above: int, max_delay: float = field_range('command_delay')[1]) -> np.ndarray:
     """Multiples of ``step`` (s) from ``below`` steps under ``centre`` to ``above`` over it, within [0, max_delay]."""
     k = int(round(centre / step))
     ks = np.arange(max(0, k - below), k + above + 1)
