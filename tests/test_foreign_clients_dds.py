@@ -59,6 +59,8 @@ def test_lockstep_runs_on_a_reference_source_without_reference_accel(nodes, prob
     sent = set()
 
     def on_clock(msg: Clock) -> None:  # publish 50 ms ahead of the clock, as the reference node does
+        if reference.get_subscription_count() == 0:
+            return  # not matched yet: a sample sent now is lost; the plant re-sends /clock while it waits
         now = conv.stamp_to_ns(msg.clock)
         for k in range(6):
             stamp = now + k * 10_000_000
