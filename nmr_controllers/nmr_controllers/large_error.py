@@ -28,6 +28,13 @@ Two bounds, both inactive in normal tracking (0 switches one off):
 Below both bounds the law's command is its own, bit for bit (the wrapper
 passes the real reference and the unchanged command). The reported tracking
 error is always the real one.
+
+One body for one robot and for N: ``bounded_error``, ``shown_reference`` and
+``bounded_correction`` run on floats or (N,) arrays (``laws.elementwise``),
+row by row (a row within both bounds keeps its own reference and command bit
+for bit). ``LargeErrorRegime`` wraps a one-robot law (the node, the core loop),
+``BatchLargeErrorRegime`` a batch law (``batch``: sweeps, Monte Carlo, tune),
+so what is tuned on the batch is what the node runs.
 """
 from __future__ import annotations
 
@@ -35,9 +42,14 @@ import dataclasses
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from nmr_msgs_util.gains import gain, validate
 from nmr_msgs_util.geometry import from_robot_frame, robot_frame_error
-from nmr_msgs_util.types import ControllerOutput, ReferenceSample, RobotState, TrackingError, VelocityCommand
+from nmr_msgs_util.types import ControllerOutput, ReferenceSample, RobotState, VelocityCommand
+
+from nmr_controllers.batch import ReferenceStep, frame_error
+from nmr_controllers.laws.elementwise import elementwise
 
 
 @dataclass(frozen=True)
@@ -57,41 +69,45 @@ class LargeErrorLimits:
 OFF = LargeErrorLimits(0.0, 0.0, 0.0, 0.0)
 
 
-def bounded_error(error: TrackingError, limits: LargeErrorLimits) -> TrackingError:
-    """``error`` with its position part shortened to ``max_position_error`` and its
-    heading clipped to ``max_heading_error`` (a bound of 0 leaves its part alone)."""
-    along, lateral, heading = error.along_track, error.lateral, error.heading
-    distance = math.hypot(along, lateral)
-    if 0.0 < limits.max_position_error < distance:
-        scale = limits.max_position_error / distance
+def bounded_error(along, lateral, heading, limits: LargeErrorLimits):
+    """``(along, lateral, heading, moved)``: the robot-frame error (m, m, rad; floats or (N,)
+    arrays) with its position part shortened to ``max_position_error`` (same direction) and
+    its heading clipped to ``max_heading_error`` (a bound of 0 leaves its part alone);
+    ``moved``: which rows were bounded (a bool or a bool array). Unbounded rows are exact."""
+    f = elementwise(along, heading)
+    moved = False
+    bound = limits.max_position_error
+    if bound > 0.0:
+        distance = f.sqrt(along * along + lateral * lateral)
+        moved = distance > bound
+        scale = f.select(moved, bound / f.maximum(distance, bound), 1.0)   # x * 1.0 is x
         along, lateral = along * scale, lateral * scale
     if limits.max_heading_error > 0.0:
-        heading = _clip(heading, limits.max_heading_error)
-    return TrackingError(along, lateral, heading)
+        moved = moved | (abs(heading) > limits.max_heading_error)
+        heading = f.clip(heading, limits.max_heading_error)
+    return along, lateral, heading, moved
 
 
-def virtual_reference(state: RobotState, reference: ReferenceSample, error: TrackingError) -> ReferenceSample:
-    """The reference with its pose moved so that ``robot_frame_error(state, result)`` is
-    ``error``: p_ref = p - R(yaw) (along, lateral), yaw_ref = yaw - heading; velocities kept."""
-    dx, dy = from_robot_frame(error.along_track, error.lateral, math.cos(state.yaw), math.sin(state.yaw))
-    return dataclasses.replace(reference, x=state.x - dx, y=state.y - dy, yaw=state.yaw - error.heading)
+def shown_pose(x, y, yaw, cos_yaw, sin_yaw, along, lateral, heading):
+    """The reference pose whose robot-frame error from (x, y, yaw) is (along, lateral, heading):
+    p_ref = p - R(yaw) (along, lateral), yaw_ref = yaw - heading."""
+    dx, dy = from_robot_frame(along, lateral, cos_yaw, sin_yaw)
+    return x - dx, y - dy, yaw - heading
 
 
-def _clip(value: float, bound: float) -> float:
-    return max(-bound, min(bound, value))
+def bounded_correction(v, omega, v_ref, omega_ref, limits: LargeErrorLimits):
+    """``(v, omega)`` within ``max_*_correction`` of (v_ref, omega_ref) (a bound of 0: not
+    limited); floats or (N,) arrays, rows within the bounds unchanged."""
+    f = elementwise(v, omega)
+    return (_within(v, v_ref, limits.max_linear_correction, f),
+            _within(omega, omega_ref, limits.max_angular_correction, f))
 
 
-def bounded_correction(command: VelocityCommand, reference: ReferenceSample,
-                       limits: LargeErrorLimits) -> VelocityCommand:
-    """``command`` within ``max_*_correction`` of (v_ref, omega_ref) (a bound of 0: not limited)."""
-    v, omega = command.v, command.omega
-    if limits.max_linear_correction > 0.0:
-        v = reference.v + _clip(v - reference.v, limits.max_linear_correction)
-    if limits.max_angular_correction > 0.0:
-        omega = reference.omega + _clip(omega - reference.omega, limits.max_angular_correction)
-    if v == command.v and omega == command.omega:
-        return command
-    return VelocityCommand(v, omega)
+def _within(value, ref, bound: float, f):
+    if bound <= 0.0:
+        return value
+    correction = value - ref
+    return f.select(abs(correction) > bound, ref + f.copysign(bound, correction), value)
 
 
 class LargeErrorRegime:
@@ -114,13 +130,57 @@ class LargeErrorRegime:
 
     def compute(self, t: float, state: RobotState, reference: ReferenceSample) -> ControllerOutput:
         error = robot_frame_error(state, reference)
-        shown = bounded_error(error, self.limits)
-        if shown != error:
-            reference_shown = virtual_reference(state, reference, shown)
-        else:
-            reference_shown = reference
-        output = self.law.compute(t, state, reference_shown)
-        command = bounded_correction(output.command, reference, self.limits)
-        if reference_shown is reference and command is output.command:
+        along, lateral, heading, moved = bounded_error(error.along_track, error.lateral, error.heading,
+                                                       self.limits)
+        shown = reference
+        if moved:
+            x, y, yaw = shown_pose(state.x, state.y, state.yaw, math.cos(state.yaw), math.sin(state.yaw),
+                                   along, lateral, heading)
+            shown = dataclasses.replace(reference, x=x, y=y, yaw=yaw)
+        output = self.law.compute(t, state, shown)
+        v, omega = bounded_correction(output.command.v, output.command.omega, reference.v, reference.omega,
+                                      self.limits)
+        if not moved and v == output.command.v and omega == output.command.omega:
             return output
-        return ControllerOutput(command, error, {**output.diagnostics, 'large_error_regime': 1.0})
+        return ControllerOutput(VelocityCommand(v, omega), error,
+                                {**output.diagnostics, 'large_error_regime': 1.0})
+
+
+class BatchLargeErrorRegime:
+    """A batch law (``batch``) run under ``limits``, row by row: ``LargeErrorRegime`` for N robots.
+
+    The error is taken from what the law reads (its odometry, or the pose sensor for a
+    law whose ``measurement`` is 'pose'), as the node takes it from its state input.
+    """
+
+    def __init__(self, law, limits: LargeErrorLimits = LargeErrorLimits()):
+        self.law = law
+        self.limits = limits
+
+    @property
+    def measurement(self) -> str:
+        return getattr(self.law, 'measurement', 'odom')
+
+    @property
+    def n(self) -> int:
+        return self.law.n
+
+    def reset(self) -> None:
+        self.law.reset()
+
+    def compute(self, t, measured, reference: ReferenceStep):
+        cos_yaw, sin_yaw = getattr(measured, 'cos_yaw', None), getattr(measured, 'sin_yaw', None)
+        if cos_yaw is None:   # a pose sensor carries no (cos, sin)
+            cos_yaw, sin_yaw = np.cos(measured.yaw), np.sin(measured.yaw)
+        e = frame_error(measured.x, measured.y, measured.yaw, reference.x, reference.y, reference.yaw,
+                        cos_yaw, sin_yaw, reference.cos_yaw, reference.sin_yaw)
+        along, lateral, heading, moved = bounded_error(e.along_track, e.lateral, e.heading, self.limits)
+        shown = reference
+        if np.any(moved):
+            x, y, yaw = shown_pose(measured.x, measured.y, measured.yaw, cos_yaw, sin_yaw, along, lateral, heading)
+            yaw = np.where(moved, yaw, reference.yaw)
+            shown = reference._replace(x=np.where(moved, x, reference.x), y=np.where(moved, y, reference.y),
+                                       yaw=yaw, cos_yaw=np.where(moved, np.cos(yaw), reference.cos_yaw),
+                                       sin_yaw=np.where(moved, np.sin(yaw), reference.sin_yaw))
+        v, omega = self.law.compute(t, measured, shown)
+        return bounded_correction(v, omega, reference.v, reference.omega, self.limits)

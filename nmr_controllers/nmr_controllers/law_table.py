@@ -80,6 +80,13 @@ def batch_class(name: str):
     return _attribute(r, r.batch)
 
 
-def batch_law(name: str, n: int, gains=None):
-    """The batch form of law ``name`` for ``n`` robots (gains: name -> scalar or (N,) array)."""
-    return batch_class(name)(n, gains)
+def batch_law(name: str, n: int, gains=None, large_error=None):
+    """The batch form of law ``name`` for ``n`` robots (gains: name -> scalar or (N,) array).
+
+    ``large_error``: the ``large_error.LargeErrorLimits`` it runs under, as the controller
+    node runs a tracking law (``BatchLargeErrorRegime``); None: the bare law."""
+    law = batch_class(name)(n, gains)
+    if large_error is None:
+        return law
+    from nmr_controllers.large_error import BatchLargeErrorRegime   # not at import: setup.py reads this module
+    return BatchLargeErrorRegime(law, large_error)

@@ -2,11 +2,12 @@
 import numpy as np
 import pytest
 
+from nmr_controllers.large_error import LargeErrorLimits, LargeErrorRegime
 from nmr_controllers.laws.geometric import GeometricGains, GeometricTracker, geometric_law
 from nmr_controllers.laws.hgo_smc import HgoSmcTracker
 from nmr_controllers.laws.kanayama import KanayamaTracker, kanayama_law
 from nmr_controllers.laws.smc_tracker import SmcTracker, SmcTrackerGains
-from nmr_msgs_util.geometry import wrap_angle
+from nmr_msgs_util.geometry import pose_from_robot_frame_error, wrap_angle
 from nmr_msgs_util.types import VelocityCommand
 from nmr_sim.batch import BatchPlant, batch_law, monte_carlo, run_batch, stack_params, summarise_batch
 from nmr_sim.core_loop import run_closed_loop
@@ -222,3 +223,22 @@ def test_ground_truth_feedback_tracks_the_truth_where_odometry_drifts():
     assert figures['odom']['max_error_m'][0] > 0.2              # measured 0.6 m over 30 s
     with pytest.raises(ValueError, match='feedback'):
         summarise_batch(batch_law('geometric_tracker', 1), BatchPlant(params, 1), reference, 1.0, feedback='gps')
+
+
+@pytest.mark.parametrize('law', sorted(LAWS))
+def test_large_error_regime_runs_row_by_row_as_the_node_runs_it(law):
+    """One batch, one robot far off (the regime bounds what the law sees and asks for) and one
+    near (the bare law): each row is its own scalar run in ``LargeErrorRegime``, to 1e-9."""
+    params = params_from_preset('mart_like', **DELAYS, wheel_speed_noise=0.0, pose_noise_position=0.0,
+                                pose_noise_yaw=0.0)
+    reference = make_reference('mart')
+    poses = [pose_from_robot_frame_error(reference.sample(0.0), -0.4, 0.45, -1.2), (0.03, -0.02, 0.04)]
+    batch = run_batch(batch_law(law, 2, large_error=LargeErrorLimits()), BatchPlant(params, 2, np.array(poses)),
+                      reference, 8.0)
+    bare = run_batch(batch_law(law, 2), BatchPlant(params, 2, np.array(poses)), reference, 8.0)
+    for column, pose in enumerate(poses):
+        single = run_closed_loop(LargeErrorRegime(LAWS[law]()), DiffDrivePlant(params, pose), reference, 8.0)
+        assert_runs_agree(single, batch, column)
+    shaped = np.abs(batch.command_omega - bare.command_omega).max(axis=0)
+    assert shaped[0] > 0.1, f'the regime did not shape the far robot ({shaped[0]:.3g} rad/s)'
+    assert shaped[1] == 0.0, 'the regime changed the near robot'

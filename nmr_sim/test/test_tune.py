@@ -33,10 +33,10 @@ def cost(problem, gains):
 
 
 def test_tuning_beats_the_1990_gains_that_lose_by_metres():
-    problem = slow_problem()
+    problem = slow_problem(large_error=None)   # the bare law: its large-error regime keeps them 0.2 m off
     default = cost(problem, dataclasses.asdict(KANAYAMA_1990))
     result = tune(problem, search_space('kanayama_tracker'), evaluations=45, seed=0)
-    assert default > 1.0                       # metres off the path, not diverged (bound 5 m)
+    assert default >= DIVERGED                 # runs past the 5 m divergence bound on a draw
     assert result.evaluations == 45 and result.history[-1] == result.cost
     assert result.cost < 0.02 and cost(problem, result.gains) < 0.02   # the rounded, written gains too
     assert default / result.cost > 50.0
@@ -78,7 +78,7 @@ class _NanForSecondRobot:
 
 
 def test_a_non_finite_command_is_divergence_and_stops_that_robot_only(monkeypatch):
-    monkeypatch.setattr(trials, 'batch_law', lambda name, n, gains: _NanForSecondRobot())
+    monkeypatch.setattr(trials, 'batch_law', lambda name, n, gains, large_error: _NanForSecondRobot())
     problem = TuningProblem('kanayama_tracker', params_from_preset('ideal', max_substep=0.01), {}, 2,
                             reference='line', duration=2.0, settle_time=0.5, divergence=10.0)
     figures = evaluate_chunk(problem, Chunk({}))   # the plant refuses a NaN command: it never gets one

@@ -10,7 +10,9 @@ The runs are simulated in chunks of robots (``Chunk``, ``run_chunk``), in this
 process or on a dask cluster (``nmr_sim.studies.distributed``): the draws are
 made once for all runs and sliced, and each chunk's plant draws its noise as
 its rows of the whole population, so the figures are the same bit for bit
-however the runs are chunked.
+however the runs are chunked. Each law runs as the controller node runs it, in
+its large-error regime at the default limits (``nmr_controllers.large_error``;
+on these draws it leaves the figures unchanged to the printed digit).
 """
 from __future__ import annotations
 
@@ -20,6 +22,7 @@ from typing import Callable, Dict, Mapping, Optional, Sequence
 
 import numpy as np
 
+from nmr_controllers.large_error import LargeErrorLimits
 from nmr_controllers.law_table import batch_law, batch_names
 from nmr_controllers.laws.kanayama import KANAYAMA_1990
 from nmr_sim.plant import PlantParams, params_from_preset
@@ -81,7 +84,7 @@ def run_chunk(chunk: Chunk, progress: Optional[Callable[[int, int], None]] = Non
     n = len(chunk.pose)
     plant = BatchPlant(chunk.params, n, chunk.pose, seed=chunk.seed, population=(chunk.offset, chunk.total),
                        **chunk.draws)
-    law = batch_law(chunk.controller, n, chunk.gains)
+    law = batch_law(chunk.controller, n, chunk.gains, LargeErrorLimits())   # as the node runs it
     s = summarise_batch(law, plant, make_reference(chunk.reference, chunk.reference_params), chunk.duration,
                         chunk.dt, chunk.settle_time, progress=progress)
     return {'max_error_m': s['max_error_m'], 'share_below_1cm': s['share_below_1cm'],

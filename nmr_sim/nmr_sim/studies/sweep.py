@@ -39,6 +39,7 @@ from typing import Dict, List, Optional, Sequence
 import numpy as np
 
 from nmr_controllers.interface import law_class
+from nmr_controllers.large_error import LargeErrorLimits
 from nmr_controllers.law_table import SWEEP_DEFAULT
 from nmr_msgs_util.errors import NmrError
 from nmr_msgs_util.geometry import from_robot_frame
@@ -196,7 +197,8 @@ def _plant_and_law(chunk: SweepChunk):
     try:
         plant = BatchPlant(chunk.params, len(chunk.pose), chunk.pose, seed=chunk.seed,
                            population=(chunk.offset, chunk.total), **chunk.overrides)
-        return plant, batch_law(chunk.controller, len(chunk.pose), chunk.gains)
+        # as the controller node runs the law: in its large-error regime, default limits
+        return plant, batch_law(chunk.controller, len(chunk.pose), chunk.gains, LargeErrorLimits())
     except ValueError as exc:
         raise SweepError(str(exc)) from None
 

@@ -36,6 +36,7 @@ from typing import Callable, Dict, Mapping, NamedTuple, Optional
 
 import numpy as np
 
+from nmr_controllers.large_error import LargeErrorLimits
 from nmr_controllers.law_table import batch_law
 from nmr_sim.batch import BatchPlant, summarise_batch
 from nmr_sim.plant import PlantParams
@@ -67,6 +68,8 @@ class TuningProblem:
     divergence: float = 1.0
     seed: int = 0
     feedback: str = 'odom'   # what a state-feedback law reads: 'odom' or 'ground_truth'
+    #: the regime the controller node runs the law in (its defaults); None: the bare law
+    large_error: Optional[LargeErrorLimits] = LargeErrorLimits()
 
 
 class ChunkFigures(NamedTuple):
@@ -171,7 +174,7 @@ def evaluate_chunk(problem: TuningProblem, chunk: Chunk,
     # its place in the generation, so candidates are compared on the same disturbance
     population = (np.tile(np.arange(d), c), d)
     plant = BatchPlant(problem.params, c * d, pose, seed=problem.seed, population=population, **overrides)
-    trial = _Trial(batch_law(problem.law, c * d, per_robot), plant, problem)
+    trial = _Trial(batch_law(problem.law, c * d, per_robot, problem.large_error), plant, problem)
     # summarise_batch drives the loop; the trial's meters count the steps the law computes
     summarise_batch(trial, plant, reference, problem.duration, problem.dt, progress=progress,
                     feedback=problem.feedback)
