@@ -2,9 +2,10 @@
 
 The command (steps, chirp, PRBS on v, omega and both at once, within amplitude and
 acceleration limits, at rest at both ends) is ``nmr_sim.sysid.excitation``'s; this node
-only publishes it on cmd_vel and records cmd_vel, odom, wheel_states and ground_truth
-(those that are published) to a rosbag2 MCAP bag with the suite's recorder
-(``nmr_msgs_util.record``). Every command published is written to the bag as it is sent.
+only publishes it on cmd_vel and records cmd_vel, odom, wheel_states, ground_truth and
+pose_measurement (those that are published; ``identify`` fits the pose sensor's noise
+from it) to a rosbag2 MCAP bag with the suite's recorder (``nmr_msgs_util.record``).
+Every command published is written to the bag as it is sent.
 
 Real time (default): waits for an odom publisher and the recorder, then publishes at
 --rate on the node's clock against any robot (--twist for a Twist robot).
@@ -53,7 +54,7 @@ class ExciteNode(Recorder):
 
     Publishes:  cmd_vel (geometry_msgs/TwistStamped, Twist with --twist)
     Subscribes: odom (nav_msgs/Odometry): waited for; in lockstep each stamp is answered
-    Records:    cmd_vel, odom and --topics (default wheel_states, ground_truth) to --output
+    Records:    cmd_vel, odom and --topics (default wheel_states, ground_truth, pose_measurement) to --output
     """
 
     def __init__(self, opts: argparse.Namespace):
@@ -239,8 +240,9 @@ def parser() -> argparse.ArgumentParser:
                    help='answer each odom stamp (diff_drive_sim time_mode:=lockstep); sets use_sim_time')
     p.add_argument('--cmd-vel', default='cmd_vel', metavar='TOPIC', help='command topic (default cmd_vel)')
     p.add_argument('--odom', default='odom', metavar='TOPIC', help='odometry topic (default odom)')
-    p.add_argument('--topics', nargs='*', default=['wheel_states', 'ground_truth'], metavar='TOPIC',
-                   help='also recorded when published (default: wheel_states ground_truth)')
+    p.add_argument('--topics', nargs='*', default=['wheel_states', 'ground_truth', 'pose_measurement'],
+                   metavar='TOPIC', help='also recorded when published (default: wheel_states ground_truth '
+                   'pose_measurement)')
     p.add_argument('--frame-id', default='base_link', help='frame id of TwistStamped (default base_link)')
     return p
 

@@ -11,6 +11,7 @@ import pytest
 
 from nmr_controllers.interface import law_class
 from nmr_controllers.laws.kanayama import KANAYAMA_1990
+from nmr_msgs_util.errors import NmrError
 from nmr_msgs_util.params_file import read_parameters
 from nmr_sim.core_loop import run_closed_loop
 from nmr_sim.plant import DiffDrivePlant, params_from_preset
@@ -20,6 +21,7 @@ from nmr_sim.studies.plant_draws import load_plant, read_uncertainty
 from nmr_sim.sysid.excitation import excitation
 from nmr_sim.sysid.experiment import make_experiment
 from nmr_sim.sysid.identify import identify, identify_many
+from nmr_sim.sysid.pose_noise import read_pose_noise
 from nmr_sim.sysid.simulate import simulate
 from nmr_msgs_util.types import VelocityCommand
 
@@ -167,7 +169,9 @@ def test_a_closed_loop_run_is_recovered_within_25_percent(law, gains):
 
 
 # -- the CLI ------------------------------------------------------------------
-def _write_bag(path, experiment, twist_stamped=True, odom='odom', cmd='cmd_vel'):
+def _write_bag(path, experiment, twist_stamped=True, odom='odom', cmd='cmd_vel', pose_noise=None, truth=True):
+    """``pose_noise`` (position m, yaw rad): also a pose sensor at rest at the origin with that
+    noise (claiming twice it in its covariance) and, with ``truth``, the ground truth there."""
     from rosbags.typesys.stores import ros2_jazzy as j
     from nmr_msgs_util.bag_io import TYPESTORE
     from nmr_msgs_util.mcap_bag import SplitBagWriter
@@ -180,6 +184,7 @@ def _write_bag(path, experiment, twist_stamped=True, odom='odom', cmd='cmd_vel')
     w.add_topic(odom, 'nav_msgs/msg/Odometry')
     w.add_topic(cmd, kind)
     zero = j.geometry_msgs__msg__Pose(j.geometry_msgs__msg__Point(0.0, 0.0, 0.0), j.geometry_msgs__msg__Quaternion(0.0, 0.0, 0.0, 1.0))
+    sensor = None if pose_noise is None else _pose_sensor(w, j, header, pose_noise, truth)
     for k, t in enumerate(experiment.t):
         v, omega = (0.0, 0.0) if k == 0 else (experiment.v[k - 1], experiment.omega[k - 1])
         twist = j.geometry_msgs__msg__Twist(vec(v, 0.0, 0.0), vec(0.0, 0.0, omega))
@@ -192,12 +197,58 @@ def _write_bag(path, experiment, twist_stamped=True, odom='odom', cmd='cmd_vel')
             if twist_stamped:
                 command = j.geometry_msgs__msg__TwistStamped(header(t), command)
             w.write(cmd, stamp + 1000, TYPESTORE.serialize_cdr(command, kind))
+        if sensor is not None:
+            sensor(t, stamp + 2000)
     w.close()
+
+
+def _pose_sensor(w, j, header, noise, truth: bool):
+    """A writer of one pose sample (and the truth) per call: ``write(t, log_time_ns)``."""
+    from nmr_msgs_util.bag_io import TYPESTORE
+    kind, odometry = 'geometry_msgs/msg/PoseWithCovarianceStamped', 'nav_msgs/msg/Odometry'
+    w.add_topic('/robot1/pose_measurement', kind)
+    if truth:
+        w.add_topic('/robot1/ground_truth', odometry)
+    rng = np.random.default_rng(3)
+    covariance = np.zeros(36)
+    covariance[0] = covariance[7] = (2.0 * noise[0]) ** 2
+    covariance[35] = (2.0 * noise[1]) ** 2
+    vec, point, quaternion = j.geometry_msgs__msg__Vector3, j.geometry_msgs__msg__Point, j.geometry_msgs__msg__Quaternion
+    rest = j.geometry_msgs__msg__Pose(point(0.0, 0.0, 0.0), quaternion(0.0, 0.0, 0.0, 1.0))
+    still = j.geometry_msgs__msg__TwistWithCovariance(j.geometry_msgs__msg__Twist(vec(0.0, 0.0, 0.0), vec(0.0, 0.0, 0.0)),
+                                                      np.zeros(36))
+
+    def write(t, log_ns):
+        x, y, yaw = rng.standard_normal(3) * (noise[0], noise[0], noise[1])
+        pose = j.geometry_msgs__msg__Pose(point(x, y, 0.0), quaternion(0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2)))
+        w.write('/robot1/pose_measurement', log_ns, TYPESTORE.serialize_cdr(j.geometry_msgs__msg__PoseWithCovarianceStamped(
+            header(t), j.geometry_msgs__msg__PoseWithCovariance(pose, covariance)), kind))
+        if truth:
+            w.write('/robot1/ground_truth', log_ns + 1, TYPESTORE.serialize_cdr(j.nav_msgs__msg__Odometry(
+                header(t), 'base_link', j.geometry_msgs__msg__PoseWithCovariance(rest, np.zeros(36)), still), odometry))
+    return write
+
+
+@pytest.mark.parametrize('truth', [True, False])
+def test_the_pose_sensor_noise_is_measured_against_the_truth_or_read_from_its_covariance(tmp_path, truth):
+    """6,000 samples of 5 cm / 0.05 rad: against the truth within 3 %; without it, what the
+    sensor claims (twice that, in this bag)."""
+    e = excited(params_from_preset('ideal'))
+    _write_bag(tmp_path / 'bag', e, pose_noise=(0.05, 0.05), truth=truth)
+    noise = read_pose_noise(tmp_path / 'bag')
+    assert noise.source == ('ground truth' if truth else 'covariance') and noise.samples == len(e.t)
+    expected = 0.05 if truth else 0.1
+    assert noise.position == pytest.approx(expected, rel=0.03) and noise.yaw == pytest.approx(expected, rel=0.03)
+    assert read_pose_noise(tmp_path / 'bag', '/robot1/pose_measurement') == noise
+    _write_bag(tmp_path / 'none', e)
+    assert read_pose_noise(tmp_path / 'none') is None
+    with pytest.raises(NmrError, match="no pose topic '/pose'"):
+        read_pose_noise(tmp_path / 'bag', '/pose')
 
 
 def test_cli_writes_a_plant_file_the_plant_and_tune_load(tmp_path, capsys):
     truth = params_from_preset('paper_deadband', command_delay=0.03, wheel_radius=0.08, track_width=0.4)
-    _write_bag(tmp_path / 'bag', excited(truth), odom='/robot1/odom', cmd='/robot1/cmd_vel')
+    _write_bag(tmp_path / 'bag', excited(truth), odom='/robot1/odom', cmd='/robot1/cmd_vel', pose_noise=(0.02, 0.03))
     out = tmp_path / 'plant.yaml'
     assert cli.main([str(tmp_path / 'bag'), '-o', str(out), '--report', str(tmp_path / 'report'),
                      '--wheel-radius', '0.08', '--track-width', '0.4', '--first-order-only']) == 0
@@ -210,7 +261,10 @@ def test_cli_writes_a_plant_file_the_plant_and_tune_load(tmp_path, capsys):
     doc = json.loads((tmp_path / 'plant.uncertainty.json').read_text())
     assert doc['fit']['v']['r2'] > 0.999 and doc['source'] == [str(tmp_path / 'bag')]
     assert sorted(p.name for p in (tmp_path / 'report').iterdir()) == ['fit_0_bag.png', 'summary.txt']
-    assert 'deadband_linear' in capsys.readouterr().out
+    assert loaded.pose_noise_position == pytest.approx(0.02, rel=0.05) and 'pose_noise_yaw' in stds
+    assert loaded.pose_noise_yaw == pytest.approx(0.03, rel=0.05)
+    printed = capsys.readouterr().out
+    assert 'deadband_linear' in printed and 'samples, from ground truth)' in printed
 
 
 def test_cli_reads_twist_bags_by_receive_time(tmp_path):

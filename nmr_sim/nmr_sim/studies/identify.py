@@ -10,8 +10,11 @@ Reads cmd_vel (Twist or TwistStamped) and odometry from each bag (excite bags,
 driven by the recorded commands (``nmr_sim.sysid``): the dead time, the wheel
 loop (a first-order lag, or a PI loop, a second-order model, when it fits
 better), Coulomb and viscous friction, the deadbands, the acceleration limits,
-the odometry's static gains and the wheel-speed noise. Several bags are one
-joint fit. The wheel radius, track width, wheel inertia and motor limit are
+the odometry's static gains and the wheel-speed noise; from a pose sensor in
+the bags (``pose_measurement``, --pose-topic) its noise, against the bag's
+ground truth if it has one, else from the sensor's covariance
+(``nmr_sim.sysid.pose_noise``; what the HGO tracker is tuned against). Several
+bags are one joint fit. The wheel radius, track width, wheel inertia and motor limit are
 not identifiable from command -> odometry: give them (--wheel-radius ...).
 
 Writes -o FILE (``preset: ideal`` plus every PlantParams field, a ROS 2
@@ -23,6 +26,7 @@ measured vs simulated v and omega with the residuals, and the summary.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 from typing import Optional, Sequence
@@ -33,6 +37,7 @@ from nmr_sim.plant import PlantParams, params_from_preset
 from nmr_sim.studies.cli import OneLineErrorParser
 from nmr_sim.studies.identify_report import plot_fits, summary, write_uncertainty
 from nmr_sim.sysid.identify import identify
+from nmr_sim.sysid.pose_noise import pooled, read_pose_noise
 from nmr_sim.sysid.records import read_record
 
 DEFAULTS = PlantParams()
@@ -45,6 +50,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--report', metavar='DIR', help='also write plots and the summary to DIR')
     p.add_argument('--odom-topic', metavar='TOPIC', help='odometry topic (default: the Odometry topic named odom)')
     p.add_argument('--cmd-topic', metavar='TOPIC', help='command topic (default: the Twist[Stamped] topic named cmd_vel)')
+    p.add_argument('--pose-topic', metavar='TOPIC',
+                   help='pose sensor topic (default: the PoseWithCovarianceStamped topic named pose_measurement, if any)')
     p.add_argument('--wheel-radius', type=float, default=DEFAULTS.wheel_radius, metavar='M',
                    help=f'wheel radius r, m (default {DEFAULTS.wheel_radius})')
     p.add_argument('--track-width', type=float, default=DEFAULTS.track_width, metavar='M',
@@ -74,8 +81,12 @@ def run(opts) -> int:
     output = Path(opts.output)
     records = [read_record(bag, opts.odom_topic, opts.cmd_topic) for bag in opts.bags]
     result = identify(records, base, try_pi=not opts.first_order_only)
+    pose = pooled([n for n in (read_pose_noise(bag, opts.pose_topic) for bag in opts.bags) if n is not None])
+    if pose is not None:
+        result = dataclasses.replace(result, fields={**result.fields, **pose[0]}, std={**result.std, **pose[1]})
     sources = [str(Path(b)) for b in opts.bags]
-    text = summary(result)
+    text = summary(result) + '\n' + (pose[2] if pose else
+                                     'pose sensor: none in the bags (pose_noise_* stay 0; set them for a pose-feedback law)')
     write_parameters(output, {'preset': 'ideal', **result.fields},
                      f'plant identified by nmr_sim identify from {", ".join(sources)}\n'
                      f'uncertainty: {output.stem}.uncertainty.json')
