@@ -110,12 +110,9 @@ def _within(value, ref, bound: float, f):
     return f.select(abs(correction) > bound, ref + f.copysign(bound, correction), value)
 
 
-class LargeErrorRegime:
-    """A ``Law`` (``interface``) that runs ``law`` under ``limits``; see the module docstring.
-
-    ``law`` keeps its own gains, measurement and memory (``reset`` resets it);
-    ``limits`` may be replaced at any time.
-    """
+class _Regime:
+    """``law`` under ``limits``: ``law`` keeps its own gains, measurement and memory (``reset``
+    resets it); ``limits`` may be replaced at any time."""
 
     def __init__(self, law, limits: LargeErrorLimits = LargeErrorLimits()):
         self.law = law
@@ -127,6 +124,10 @@ class LargeErrorRegime:
 
     def reset(self) -> None:
         self.law.reset()
+
+
+class LargeErrorRegime(_Regime):
+    """A ``Law`` (``interface``) that runs ``law`` under ``limits``; see the module docstring."""
 
     def compute(self, t: float, state: RobotState, reference: ReferenceSample) -> ControllerOutput:
         error = robot_frame_error(state, reference)
@@ -146,27 +147,16 @@ class LargeErrorRegime:
                                 {**output.diagnostics, 'large_error_regime': 1.0})
 
 
-class BatchLargeErrorRegime:
+class BatchLargeErrorRegime(_Regime):
     """A batch law (``batch``) run under ``limits``, row by row: ``LargeErrorRegime`` for N robots.
 
     The error is taken from what the law reads (its odometry, or the pose sensor for a
     law whose ``measurement`` is 'pose'), as the node takes it from its state input.
     """
 
-    def __init__(self, law, limits: LargeErrorLimits = LargeErrorLimits()):
-        self.law = law
-        self.limits = limits
-
-    @property
-    def measurement(self) -> str:
-        return getattr(self.law, 'measurement', 'odom')
-
     @property
     def n(self) -> int:
         return self.law.n
-
-    def reset(self) -> None:
-        self.law.reset()
 
     def compute(self, t, measured, reference: ReferenceStep):
         cos_yaw, sin_yaw = getattr(measured, 'cos_yaw', None), getattr(measured, 'sin_yaw', None)
