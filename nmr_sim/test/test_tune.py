@@ -42,6 +42,13 @@ def test_tuning_beats_the_1990_gains_that_lose_by_metres():
     assert default / result.cost > 50.0
 
 
+def test_candidates_run_in_the_nodes_large_error_regime_by_default():
+    """The controller node runs a tracking law in its large-error regime, so tune does: the 1990
+    gains that run away bare stay within decimetres in it."""
+    in_regime = cost(slow_problem(), dataclasses.asdict(KANAYAMA_1990))
+    assert in_regime < 0.5, in_regime
+
+
 def test_a_seed_repeats_a_run_in_any_chunks_and_another_seed_does_not():
     problem = slow_problem(duration=4.0, settle_time=1.0)
     space = search_space('kanayama_tracker')
