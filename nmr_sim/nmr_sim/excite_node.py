@@ -46,6 +46,7 @@ POLL_S = 0.05          # wall-clock period of the start-up checks and the spin l
 FLUSH_TIMEOUT_S = 1.0  # longest wait for the robot to acknowledge the final zero command
 DRAIN_S = 0.3          # recording goes on this long after the last command
 LOCKSTEP_DEPTH = 1000  # as the controllers: history for a recorder that lags behind
+SETTLE_S = 0.5         # the recorded topics' publishers unchanged this long before the start
 ZERO = VelocityCommand(0.0, 0.0)
 
 
@@ -83,6 +84,7 @@ class ExciteNode(Recorder):
         self._odom_sub = self.create_subscription(Odometry, opts.odom, self._on_odom, 10)
         self._waits = WaitReport(lambda text: self.get_logger().info(text))
         self._waiting_since = time.monotonic()
+        self._present: tuple = ((), 0.0)   # the recorded topics with a publisher, and since when
         self._watch: Optional[TypeMismatchWatch] = None
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._start_timer = self.create_timer(POLL_S, self._poll, clock=steady)
@@ -100,7 +102,16 @@ class ExciteNode(Recorder):
         unmatched = [t for t in present if t not in self._recorded or self._recorded[t].get_publisher_count() == 0]
         if self._odom_sub.get_publisher_count() == 0:
             unmatched.insert(0, f'{odom} (excite)')
-        return f'the recorder to match {", ".join(unmatched)}' if unmatched else None
+        if unmatched:
+            return f'the recorder to match {", ".join(unmatched)}'
+        # a robot's publishers are discovered one by one: one found after the start would miss
+        # its first samples (a lockstep plant steps as soon as it is answered)
+        now = time.monotonic()
+        if tuple(present) != self._present[0]:
+            self._present = (tuple(present), now)
+        if now - self._present[1] < SETTLE_S:
+            return f'the publishers of {", ".join(present)} to settle ({SETTLE_S} s)'
+        return None
 
     def _create_command_publisher(self) -> None:
         topic = self.resolve_topic_name(self._opts.cmd_vel)
