@@ -160,7 +160,8 @@ class BatchPlant:
     carried twice, as angles (``yaw``, wrapped) and as unit complex numbers
     cos + i sin advanced by ``signal_path.advance_arc`` (no trigonometric call
     per step), re-anchored to the angles every ``REANCHOR`` substeps. The
-    controllers get cos and sin with the odometry (``odometry()``).
+    controllers get cos and sin with the odometry (``odometry()``). Without
+    slip and odometry errors the two rows are one (the same numbers).
     """
 
     def __init__(self, params, n: int | None = None, initial_pose=None, seed: int = 0, population=None,
@@ -215,7 +216,11 @@ class BatchPlant:
         maps = body_maps(self._radius, self._track, p['slip_left'], p['slip_right'], p['odom_scale_error'],
                          p['odom_track_error'])
         self._maps = maps   # rows (truth, odometry) of (N,) maps; both rows at once as one row of (2, N) maps
-        self._both_maps = (BodyMaps(*(np.stack(pair) for pair in zip(*maps))),)
+        # odometry that equals the truth for every robot (no slip, no calibration error) moves as the truth
+        # does: then the pose state has that one row, shared by both ((1, N) arrays)
+        shared = all(np.array_equal(truth, odometry) for truth, odometry in zip(*maps))
+        self._pose_rows, self._odom_row = (1, 0) if shared else (2, 1)
+        self._both_maps = (BodyMaps(*(np.stack(pair[:self._pose_rows]) for pair in zip(*maps))),)
 
     def reset(self, seed: int | None = None) -> None:
         if seed is not None:
@@ -225,13 +230,14 @@ class BatchPlant:
         self._rng_measure = np.random.default_rng(measurement)
         n = self.n
         start = self._initial_pose.T
-        self._position = np.repeat((start[0] + 1j * start[1])[None, :], 2, axis=0)
-        self._yaw = np.repeat(start[2][None, :], 2, axis=0)
+        self._position = np.repeat((start[0] + 1j * start[1])[None, :], self._pose_rows, axis=0)
+        self._yaw = np.repeat(start[2][None, :], self._pose_rows, axis=0)
         self._reanchor()
         self._set = np.zeros((2, n))        # rate-limited body velocity setpoint (v, omega)
         self._w = np.zeros((2, n))          # loop wheel speeds (left, right), rad/s
         self._integral = np.zeros((2, n))   # 'pi' loop integrals, rad
         self._noise = np.zeros((2, n))      # wheel speed disturbance, rad/s
+        self._draw = np.empty((self._total, 2))   # the process noise of one substep (filled in place)
         self._clock = PlantClock()
         self._substep = self.max_substep
         self._commands = DelayLine(self.p['command_delay'], np.zeros((2, n))) if self._command_delayed else None
@@ -286,8 +292,9 @@ class BatchPlant:
     def _measured(self) -> np.ndarray:
         """The odometry now, (7, N): x, y, yaw, cos yaw, sin yaw, omega, v."""
         v, omega = self._body(False)
-        odom = self._position[1]
-        return np.stack((odom.real, odom.imag, self._yaw[1], self._heading.real[1], self._heading.imag[1], omega, v))
+        o = self._odom_row
+        odom = self._position[o]
+        return np.stack((odom.real, odom.imag, self._yaw[o], self._heading.real[o], self._heading.imag[o], omega, v))
 
     def _odometry_now(self) -> np.ndarray:
         if self._odometry is None:
@@ -300,8 +307,9 @@ class BatchPlant:
         if self._odometry is not None:
             m = self._odometry_now()
             return Odometry(m[0].copy(), m[1].copy(), m[2].copy(), m[3].copy(), m[4].copy(), m[5].copy())
-        odom, heading = self._position[1], self._heading[1]
-        return Odometry(odom.real.copy(), odom.imag.copy(), self._yaw[1].copy(), heading.real.copy(),
+        o = self._odom_row
+        odom, heading = self._position[o], self._heading[o]
+        return Odometry(odom.real.copy(), odom.imag.copy(), self._yaw[o].copy(), heading.real.copy(),
                         heading.imag.copy(), self._body(False)[1])
 
     def ground_truth(self) -> Odometry:
@@ -392,7 +400,7 @@ class BatchPlant:
                 self._w = w_end
             if self._any_noise:
                 n0 = self._noise
-                n1 = n0 * n_decay + kick * self._rng.standard_normal((self._total, 2))[self._rows].T
+                n1 = n0 * n_decay + kick * self._rng.standard_normal(out=self._draw)[self._rows].T
                 self._noise = n1
                 mean = mean + 0.5 * (n0 + n1)
             self._advance_poses(mean, h)
