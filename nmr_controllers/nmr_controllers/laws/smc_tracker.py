@@ -123,12 +123,14 @@ def corrected_law(error, reference, k_1, k_2, boundary_layer, min_denominator,
     f = elementwise(e_x, e_theta, v_r)
     if cos_heading is None:
         cos_heading, sin_heading = f.cos(e_theta), f.sin(e_theta)
-    d = 1.0 + (v_r * e_y) ** 2
+    v_r_e_y = v_r * e_y
+    d = 1.0 + v_r_e_y ** 2
     sigma_1 = e_x
-    sigma_2 = e_theta + f.atan(v_r * e_y)
+    sigma_2 = e_theta + f.atan(v_r_e_y)
     denominator = 1.0 - v_r * e_x / d
     clamped = abs(denominator) < min_denominator
-    denominator = f.select(clamped, f.copysign(min_denominator, denominator), denominator)
+    if f.any(clamped):   # (the common case, no clamp, skips the select on arrays)
+        denominator = f.select(clamped, f.copysign(min_denominator, denominator), denominator)
     omega = (reference.omega - (reference.v_dot * e_y + v_r ** 2 * sin_heading) / d
              - k_2 * f.sat(sigma_2 / boundary_layer)) / denominator
     v = v_r * cos_heading - omega * e_y - k_1 * f.sat(sigma_1 / boundary_layer)

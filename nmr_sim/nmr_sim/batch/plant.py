@@ -302,15 +302,15 @@ class BatchPlant:
         return self._odometry.at(self._clock.time + 0.5 * self._substep)
 
     def odometry(self) -> Odometry:
-        """The controllers' input: odometry pose, its (cos, sin) and yaw rate, (N,) arrays (copies),
-        as they were ``odom_delay`` ago."""
+        """The controllers' input: odometry pose, its (cos, sin) and yaw rate, (N,) arrays, as they
+        were ``odom_delay`` ago. Without that delay, views of the state now: a step replaces the
+        state's arrays and never writes into them, so they keep these values (read-only)."""
         if self._odometry is not None:
             m = self._odometry_now()
             return Odometry(m[0].copy(), m[1].copy(), m[2].copy(), m[3].copy(), m[4].copy(), m[5].copy())
         o = self._odom_row
         odom, heading = self._position[o], self._heading[o]
-        return Odometry(odom.real.copy(), odom.imag.copy(), self._yaw[o].copy(), heading.real.copy(),
-                        heading.imag.copy(), self._body(False)[1])
+        return Odometry(odom.real, odom.imag, self._yaw[o], heading.real, heading.imag, self._body(False)[1])
 
     def ground_truth(self) -> Odometry:
         """``odometry()`` of the true motion (external localisation: no calibration error, no delay)."""

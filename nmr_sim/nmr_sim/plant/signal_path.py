@@ -156,9 +156,12 @@ def wheel_ode(w0, drive, a, friction, h, integrals, frictional, f):
     decay, phi1, phi2 = exp_integrals(a, h) if integrals is None else integrals
     if not frictional:
         return w0 * decay + drive * phi1, w0 * phi1 + drive * phi2
-    at_rest = w0 == 0.0
-    resting = f.any(at_rest)
-    direction = f.select(at_rest, f.sign(drive), f.sign(w0)) if resting else f.sign(w0)
+    resting = not f.all(w0)   # some wheel at rest (w0 == 0): one reduction, no mask, in the common case
+    if resting:
+        at_rest = w0 == 0.0
+        direction = f.select(at_rest, f.sign(drive), f.sign(w0))
+    else:
+        direction = f.sign(w0)
     alpha = drive - friction * direction
     w1, area = w0 * decay + alpha * phi1, w0 * phi1 + alpha * phi2
     crossed = w1 * direction < 0.0
