@@ -6,7 +6,7 @@ per call than numpy on scalars), numpy ones otherwise. Both give sign(0) = 0
 and sat(x) = x clipped to [-1, 1], clip(x, L) to [-L, L]; ``select(condition, a, b)`` is the
 conditional expression / ``numpy.where``; ``any``/``all(condition)`` reduce a condition to one bool;
 ``wrap(angle)`` is ``nmr_msgs_util.geometry.wrap_angle`` to [-pi, pi) without its type test;
-``peak(x)`` is max |x| (|x| of a float); ``complex(re, im)`` is re + i im.
+``peak(x)`` is max |x| (|x| of a float), ``least(x)`` min x (x of a float); ``complex(re, im)`` is re + i im.
 Conditions combine with ``&`` and ``|``, which mean the same on bools and bool arrays
 (``not``/``~`` do not: compare instead).
 """
@@ -61,6 +61,10 @@ def _array_peak(value) -> float:
     return np.abs(value).max(initial=0.0)   # 0 for no value
 
 
+def _array_least(value) -> float:
+    return value.min(initial=math.inf)   # inf for no value
+
+
 def _array_complex(real, imag):
     """real + i imag (real arrays of one shape): filled in place, without re + 1j * im's two complex passes."""
     out = np.empty(real.shape, complex)
@@ -78,10 +82,10 @@ def _array_all(condition) -> bool:
 
 _Scalar = _namespace('Scalar', math, maximum=max, minimum=min, atan=math.atan, sign=_sign, sat=_sat, select=_select, clip=_clip,
                      any=bool, all=bool, wrap=wrap_scalar,
-                     peak=abs, complex=complex)
+                     peak=abs, least=float, complex=complex)
 _Array = _namespace('Array', np, maximum=np.maximum, minimum=np.minimum, atan=np.arctan, sign=np.sign, select=np.where, sat=_array_sat,
                     clip=_array_clip, any=_array_any, all=_array_all, wrap=wrap_array,
-                    peak=_array_peak, complex=_array_complex)
+                    peak=_array_peak, least=_array_least, complex=_array_complex)
 
 
 def elementwise(*values):

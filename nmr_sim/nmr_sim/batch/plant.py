@@ -213,6 +213,9 @@ class BatchPlant:
         self._any_wheel_limit = bool(limited.any())
         self._all_wheel_limit = bool(limited.all())
         self._wheel_bound = _both(np.where(limited, self._wheel_limit, np.inf))   # (2, N), inf: no limit
+        # one limit for every robot: the test is max |w| <= that limit (a reduction fewer)
+        limits = np.unique(self._wheel_limit)
+        self._one_bound = float(limits[0]) if len(limits) == 1 and limits[0] > 0.0 else None
         maps = body_maps(self._radius, self._track, p['slip_left'], p['slip_right'], p['odom_scale_error'],
                          p['odom_track_error'])
         self._maps = maps   # rows (truth, odometry) of (N,) maps; both rows at once as one row of (2, N) maps
@@ -264,7 +267,8 @@ class BatchPlant:
     def _setpoints(self, body):
         """Wheel setpoints (2, N) of body velocities (2, N) = (v, omega), with the motor limit."""
         sp = _rows(*wheel_setpoints(body[0], body[1], self._radius, self._track), self.n)
-        if not self._any_wheel_limit or (abs(sp) <= self._wheel_bound).all():
+        if not self._any_wheel_limit or (self._f.peak(sp) <= self._one_bound if self._one_bound is not None
+                                         else (abs(sp) <= self._wheel_bound).all()):
             return sp   # every wheel within its limit: limit_wheel_speeds would return it unchanged
         with np.errstate(divide='ignore', invalid='ignore'):   # robots without a limit (0) are kept below
             limited = _rows(*limit_wheel_speeds(sp[0], sp[1], self._wheel_limit, self.scale_mode, self._f), self.n)

@@ -112,9 +112,10 @@ def exp_integrals(a, h):
     if not small.any():   # then a > 0 everywhere: no division by zero
         phi1 = -np.expm1(-x) / a
         return np.exp(-x), phi1, (h - phi1) / a
-    with np.errstate(divide='ignore', invalid='ignore'):
-        phi1 = np.where(small, _series1(x, h), -np.expm1(-x) / a)
-        phi2 = np.where(small, _series2(x, h), (h - phi1) / a)
+    large = ~small   # both: the series, then the exact form written over it where x is large (no 0/0)
+    phi1, phi2 = _series1(x, h), _series2(x, h)
+    np.divide(-np.expm1(-x), a, out=phi1, where=large)
+    np.divide(h - phi1, a, out=phi2, where=large)
     return np.exp(-x), phi1, phi2
 
 
@@ -164,9 +165,9 @@ def wheel_ode(w0, drive, a, friction, h, integrals, frictional, f):
         direction = f.sign(w0)
     alpha = drive - friction * direction
     w1, area = w0 * decay + alpha * phi1, w0 * phi1 + alpha * phi2
-    crossed = w1 * direction < 0.0
-    if f.any(crossed):
-        w1, area = _stop_at_zero(crossed, w0, drive, alpha, a, friction, h, w1, area, f)
+    against = w1 * direction   # < 0: through zero (one reduction tests every wheel)
+    if f.least(against) < 0.0:
+        w1, area = _stop_at_zero(against < 0.0, w0, drive, alpha, a, friction, h, w1, area, f)
     if resting:
         held = at_rest & (abs(drive) <= friction)
         w1, area = f.select(held, 0.0, w1), f.select(held, 0.0, area)
@@ -175,7 +176,8 @@ def wheel_ode(w0, drive, a, friction, h, integrals, frictional, f):
 
 def _stop_at_zero(crossed, w0, drive, alpha, a, friction, h, w1, area, f):
     """``wheel_ode`` for the wheels that decelerate through zero (``crossed``; on arrays only
-    those are computed): stopped at t0, then from rest for h - t0 if the drive beats friction."""
+    those are computed, into ``w1`` and ``area``, wheel_ode's own new arrays): stopped at t0,
+    then from rest for h - t0 if the drive beats friction."""
     scalar = not isinstance(crossed, np.ndarray)
     index = None if scalar else np.nonzero(crossed)
 
@@ -197,8 +199,7 @@ def _stop_at_zero(crossed, w0, drive, alpha, a, friction, h, w1, area, f):
     stopped, stopped_area = f.select(moves, restart, 0.0), before + f.select(moves, after, 0.0)
     if scalar:
         return stopped, stopped_area
-    w1, area = w1.copy(), area.copy()
-    w1[index], area[index] = stopped, stopped_area
+    w1[index], area[index] = stopped, stopped_area   # wheel_ode's own new arrays: written in place
     return w1, area
 
 
