@@ -143,10 +143,13 @@ class BatchGeometric:
     def compute(self, t, odometry, reference: ReferenceStep):
         g = self.gains
         e = odometry_error(odometry, reference)
-        if self._last_t is not None and t > self._last_t:
-            self._integral = self._integral + e.along_track * (t - self._last_t)
+        integral = 0.0   # with K_i = 0 for every robot the integral has no effect: not accumulated
+        if not isinstance(g['k_i'], float) or g['k_i'] != 0.0:
+            if self._last_t is not None and t > self._last_t:
+                self._integral = self._integral + e.along_track * (t - self._last_t)
+            integral = self._integral
         self._last_t = t
         v_d, omega_d, _ = geometric_law(e.along_track, e.lateral, e.heading, odometry.omega, reference.v,
-                                        reference.omega, self._integral, g['k_x'], g['k_z'], g['alpha'],
+                                        reference.omega, integral, g['k_x'], g['k_z'], g['alpha'],
                                         g['k_i'], e.cos_heading, e.sin_heading)
         return v_d, omega_d
