@@ -116,6 +116,15 @@ def _both(value: np.ndarray) -> np.ndarray:
     return np.stack((value, value))
 
 
+def _uniform(value):
+    """A per-robot constant as one float when every robot has the same (the same numbers: numpy's
+    array-by-float loops cost about half the array-by-array ones), else the array itself."""
+    first = value.flat[0] if value.size else None
+    if first is not None and bool((value == first).all()) and bool((np.signbit(value) == np.signbit(first)).all()):
+        return float(first)
+    return value
+
+
 def _rows(first, second, n: int) -> np.ndarray:
     """The (2, N) array of rows ``first`` and ``second`` (each (N,) or a scalar): np.stack's result
     at a fraction of its cost."""
@@ -181,10 +190,13 @@ class BatchPlant:
         self._seed = int(seed)
         # per wheel (2, N), as the wheel state: no (N,) factor broadcast in the substep (-15 % for the
         # wheel loop at 1,000 robots, +7 % at 10,000)
-        self._loop = loop_constants(p['inner_loop'], *(_both(p[name]) for name in (
+        loop = loop_constants(p['inner_loop'], *(_both(p[name]) for name in (
             'wheel_inertia', 'velocity_time_constant', 'viscous_friction', 'coulomb_friction', 'pi_kp', 'pi_ki',
             'max_torque')))
-        self._f = self._loop.f
+        self._rates = loop.a   # (2, N): exp_integrals of floats would take math's exp, not numpy's
+        self._loop = loop._replace(**{name: _uniform(getattr(loop, name)) for name in (
+            'stiffness', 'drive_gain', 'inverse_inertia', 'a', 'friction', 'kp', 'ki', 'max_torque')})
+        self._f = loop.f
         self._ideal = (p['velocity_time_constant'] == 0.0) & (p['inner_loop'] == 'first_order')
         self._all_ideal = bool(self._ideal.all())
         self._any_ideal = bool(self._ideal.any())
@@ -207,7 +219,7 @@ class BatchPlant:
 
     def _body_maps(self, p) -> None:
         """Wheel limits, and the body velocities of (truth, odometry) as (2, N) linear maps of the wheel speeds."""
-        self._radius, self._track = p['wheel_radius'], p['track_width']
+        self._radius, self._track = _uniform(p['wheel_radius']), _uniform(p['track_width'])
         self._wheel_limit = p['max_wheel_speed']
         limited = self._wheel_limit > 0.0
         self._any_wheel_limit = bool(limited.any())
@@ -216,14 +228,15 @@ class BatchPlant:
         # one limit for every robot: the test is max |w| <= that limit (a reduction fewer)
         limits = np.unique(self._wheel_limit)
         self._one_bound = float(limits[0]) if len(limits) == 1 and limits[0] > 0.0 else None
-        maps = body_maps(self._radius, self._track, p['slip_left'], p['slip_right'], p['odom_scale_error'],
+        maps = body_maps(p['wheel_radius'], p['track_width'], p['slip_left'], p['slip_right'], p['odom_scale_error'],
                          p['odom_track_error'])
-        self._maps = maps   # rows (truth, odometry) of (N,) maps; both rows at once as one row of (2, N) maps
+        self._maps = tuple(BodyMaps(*map(_uniform, row)) for row in maps)   # rows (truth, odometry) of (N,) maps
         # odometry that equals the truth for every robot (no slip, no calibration error) moves as the truth
-        # does: then the pose state has that one row, shared by both ((1, N) arrays)
+        # does: then the pose state has that one row, shared by both ((1, N) arrays), else both rows at
+        # once as one row of (2, N) maps
         shared = all(np.array_equal(truth, odometry) for truth, odometry in zip(*maps))
         self._pose_rows, self._odom_row = (1, 0) if shared else (2, 1)
-        self._both_maps = (BodyMaps(*(np.stack(pair[:self._pose_rows]) for pair in zip(*maps))),)
+        self._both_maps = (self._maps[0],) if shared else (BodyMaps(*(np.stack(pair) for pair in zip(*maps))),)
 
     def reset(self, seed: int | None = None) -> None:
         if seed is not None:
@@ -260,7 +273,8 @@ class BatchPlant:
             # per wheel (2, N), as the noise state: a (N,) factor broadcast over a transposed draw costs more
             n_decay, kick = gauss_markov(h, _both(self.p['wheel_speed_noise']),
                                          _both(self.p['wheel_noise_correlation_time']))
-            hit = (n_sub, h, exp_integrals(self._loop.a, h), n_decay, kick, self._accel_limit * h)
+            integrals = tuple(map(_uniform, exp_integrals(self._rates, h)))
+            hit = (n_sub, h, integrals, _uniform(n_decay), _uniform(kick), self._accel_limit * h)
             self._cache[dt] = hit
         return hit
 
