@@ -116,6 +116,15 @@ def _both(value: np.ndarray) -> np.ndarray:
     return np.stack((value, value))
 
 
+def _uniform(value):
+    """A per-robot constant as one float when every robot has the same (the same numbers: numpy's
+    array-by-float loops cost about half the array-by-array ones), else the array itself."""
+    first = value.flat[0] if value.size else None
+    if first is not None and bool((value == first).all()) and bool((np.signbit(value) == np.signbit(first)).all()):
+        return float(first)
+    return value
+
+
 def _rows(first, second, n: int) -> np.ndarray:
     """The (2, N) array of rows ``first`` and ``second`` (each (N,) or a scalar): np.stack's result
     at a fraction of its cost."""
@@ -160,7 +169,8 @@ class BatchPlant:
     carried twice, as angles (``yaw``, wrapped) and as unit complex numbers
     cos + i sin advanced by ``signal_path.advance_arc`` (no trigonometric call
     per step), re-anchored to the angles every ``REANCHOR`` substeps. The
-    controllers get cos and sin with the odometry (``odometry()``).
+    controllers get cos and sin with the odometry (``odometry()``). Without
+    slip and odometry errors the two rows are one (the same numbers).
     """
 
     def __init__(self, params, n: int | None = None, initial_pose=None, seed: int = 0, population=None,
@@ -180,10 +190,13 @@ class BatchPlant:
         self._seed = int(seed)
         # per wheel (2, N), as the wheel state: no (N,) factor broadcast in the substep (-15 % for the
         # wheel loop at 1,000 robots, +7 % at 10,000)
-        self._loop = loop_constants(p['inner_loop'], *(_both(p[name]) for name in (
+        loop = loop_constants(p['inner_loop'], *(_both(p[name]) for name in (
             'wheel_inertia', 'velocity_time_constant', 'viscous_friction', 'coulomb_friction', 'pi_kp', 'pi_ki',
             'max_torque')))
-        self._f = self._loop.f
+        self._rates = loop.a   # (2, N): exp_integrals of floats would take math's exp, not numpy's
+        self._loop = loop._replace(**{name: _uniform(getattr(loop, name)) for name in (
+            'stiffness', 'drive_gain', 'inverse_inertia', 'a', 'friction', 'kp', 'ki', 'max_torque')})
+        self._f = loop.f
         self._ideal = (p['velocity_time_constant'] == 0.0) & (p['inner_loop'] == 'first_order')
         self._all_ideal = bool(self._ideal.all())
         self._any_ideal = bool(self._ideal.any())
@@ -206,16 +219,24 @@ class BatchPlant:
 
     def _body_maps(self, p) -> None:
         """Wheel limits, and the body velocities of (truth, odometry) as (2, N) linear maps of the wheel speeds."""
-        self._radius, self._track = p['wheel_radius'], p['track_width']
+        self._radius, self._track = _uniform(p['wheel_radius']), _uniform(p['track_width'])
         self._wheel_limit = p['max_wheel_speed']
         limited = self._wheel_limit > 0.0
         self._any_wheel_limit = bool(limited.any())
         self._all_wheel_limit = bool(limited.all())
         self._wheel_bound = _both(np.where(limited, self._wheel_limit, np.inf))   # (2, N), inf: no limit
-        maps = body_maps(self._radius, self._track, p['slip_left'], p['slip_right'], p['odom_scale_error'],
+        # one limit for every robot: the test is max |w| <= that limit (a reduction fewer)
+        limits = np.unique(self._wheel_limit)
+        self._one_bound = float(limits[0]) if len(limits) == 1 and limits[0] > 0.0 else None
+        maps = body_maps(p['wheel_radius'], p['track_width'], p['slip_left'], p['slip_right'], p['odom_scale_error'],
                          p['odom_track_error'])
-        self._maps = maps   # rows (truth, odometry) of (N,) maps; both rows at once as one row of (2, N) maps
-        self._both_maps = (BodyMaps(*(np.stack(pair) for pair in zip(*maps))),)
+        self._maps = tuple(BodyMaps(*map(_uniform, row)) for row in maps)   # rows (truth, odometry) of (N,) maps
+        # odometry that equals the truth for every robot (no slip, no calibration error) moves as the truth
+        # does: then the pose state has that one row, shared by both ((1, N) arrays), else both rows at
+        # once as one row of (2, N) maps
+        shared = all(np.array_equal(truth, odometry) for truth, odometry in zip(*maps))
+        self._pose_rows, self._odom_row = (1, 0) if shared else (2, 1)
+        self._both_maps = (self._maps[0],) if shared else (BodyMaps(*(np.stack(pair) for pair in zip(*maps))),)
 
     def reset(self, seed: int | None = None) -> None:
         if seed is not None:
@@ -225,13 +246,14 @@ class BatchPlant:
         self._rng_measure = np.random.default_rng(measurement)
         n = self.n
         start = self._initial_pose.T
-        self._position = np.repeat((start[0] + 1j * start[1])[None, :], 2, axis=0)
-        self._yaw = np.repeat(start[2][None, :], 2, axis=0)
+        self._position = np.repeat((start[0] + 1j * start[1])[None, :], self._pose_rows, axis=0)
+        self._yaw = np.repeat(start[2][None, :], self._pose_rows, axis=0)
         self._reanchor()
         self._set = np.zeros((2, n))        # rate-limited body velocity setpoint (v, omega)
         self._w = np.zeros((2, n))          # loop wheel speeds (left, right), rad/s
         self._integral = np.zeros((2, n))   # 'pi' loop integrals, rad
         self._noise = np.zeros((2, n))      # wheel speed disturbance, rad/s
+        self._draw = np.empty((self._total, 2))   # the process noise of one substep (filled in place)
         self._clock = PlantClock()
         self._substep = self.max_substep
         self._commands = DelayLine(self.p['command_delay'], np.zeros((2, n))) if self._command_delayed else None
@@ -251,14 +273,16 @@ class BatchPlant:
             # per wheel (2, N), as the noise state: a (N,) factor broadcast over a transposed draw costs more
             n_decay, kick = gauss_markov(h, _both(self.p['wheel_speed_noise']),
                                          _both(self.p['wheel_noise_correlation_time']))
-            hit = (n_sub, h, exp_integrals(self._loop.a, h), n_decay, kick, self._accel_limit * h)
+            integrals = tuple(map(_uniform, exp_integrals(self._rates, h)))
+            hit = (n_sub, h, integrals, _uniform(n_decay), _uniform(kick), self._accel_limit * h)
             self._cache[dt] = hit
         return hit
 
     def _setpoints(self, body):
         """Wheel setpoints (2, N) of body velocities (2, N) = (v, omega), with the motor limit."""
         sp = _rows(*wheel_setpoints(body[0], body[1], self._radius, self._track), self.n)
-        if not self._any_wheel_limit or (abs(sp) <= self._wheel_bound).all():
+        if not self._any_wheel_limit or (self._f.peak(sp) <= self._one_bound if self._one_bound is not None
+                                         else (abs(sp) <= self._wheel_bound).all()):
             return sp   # every wheel within its limit: limit_wheel_speeds would return it unchanged
         with np.errstate(divide='ignore', invalid='ignore'):   # robots without a limit (0) are kept below
             limited = _rows(*limit_wheel_speeds(sp[0], sp[1], self._wheel_limit, self.scale_mode, self._f), self.n)
@@ -286,8 +310,9 @@ class BatchPlant:
     def _measured(self) -> np.ndarray:
         """The odometry now, (7, N): x, y, yaw, cos yaw, sin yaw, omega, v."""
         v, omega = self._body(False)
-        odom = self._position[1]
-        return np.stack((odom.real, odom.imag, self._yaw[1], self._heading.real[1], self._heading.imag[1], omega, v))
+        o = self._odom_row
+        odom = self._position[o]
+        return np.stack((odom.real, odom.imag, self._yaw[o], self._heading.real[o], self._heading.imag[o], omega, v))
 
     def _odometry_now(self) -> np.ndarray:
         if self._odometry is None:
@@ -295,14 +320,15 @@ class BatchPlant:
         return self._odometry.at(self._clock.time + 0.5 * self._substep)
 
     def odometry(self) -> Odometry:
-        """The controllers' input: odometry pose, its (cos, sin) and yaw rate, (N,) arrays (copies),
-        as they were ``odom_delay`` ago."""
+        """The controllers' input: odometry pose, its (cos, sin) and yaw rate, (N,) arrays, as they
+        were ``odom_delay`` ago. Without that delay, views of the state now: a step replaces the
+        state's arrays and never writes into them, so they keep these values (read-only)."""
         if self._odometry is not None:
             m = self._odometry_now()
             return Odometry(m[0].copy(), m[1].copy(), m[2].copy(), m[3].copy(), m[4].copy(), m[5].copy())
-        odom, heading = self._position[1], self._heading[1]
-        return Odometry(odom.real.copy(), odom.imag.copy(), self._yaw[1].copy(), heading.real.copy(),
-                        heading.imag.copy(), self._body(False)[1])
+        o = self._odom_row
+        odom, heading = self._position[o], self._heading[o]
+        return Odometry(odom.real, odom.imag, self._yaw[o], heading.real, heading.imag, self._body(False)[1])
 
     def ground_truth(self) -> Odometry:
         """``odometry()`` of the true motion (external localisation: no calibration error, no delay)."""
@@ -392,7 +418,7 @@ class BatchPlant:
                 self._w = w_end
             if self._any_noise:
                 n0 = self._noise
-                n1 = n0 * n_decay + kick * self._rng.standard_normal((self._total, 2))[self._rows].T
+                n1 = n0 * n_decay + kick * self._rng.standard_normal(out=self._draw)[self._rows].T
                 self._noise = n1
                 mean = mean + 0.5 * (n0 + n1)
             self._advance_poses(mean, h)
