@@ -88,35 +88,6 @@ def test_process_group_carries_exactly_the_given_discovery_server(monkeypatch, t
     assert client.env['ROS_DOMAIN_ID'] == '42' and client.env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SUBNET'
 
 
-class FakeGroup:
-    """What Waves uses of a ProcessGroup: start, processes, log."""
-
-    def __init__(self):
-        self.processes, self.logs = {}, {}
-
-    def start(self, spec):
-        self.processes[spec.name] = spec
-
-    def log(self, name):
-        return self.logs.get(name, '')
-
-
-def test_waves_start_the_next_robots_once_the_last_ones_are_discovered(monkeypatch):
-    groups = [FakeGroup() for _ in range(5)]
-    specs = [[NodeSpec('nmr_msgs_util', 'record', 'recorder'), NodeSpec('nmr_sim', 'diff_drive_sim', fleet.PLANT)]] * 5
-    waves = fleet.Waves(groups, specs, size=2)
-    waves.poll(0.0)
-    assert [bool(g.processes) for g in groups] == [True, True, False, False, False] and waves.started == 1
-    groups[0].logs['recorder'] = fleet.RECORDER_READY
-    waves.poll(1.0)
-    assert not groups[2].processes  # robot 2 is not discovered yet
-    groups[1].logs[fleet.PLANT] = fleet.PLANT_DONE  # done counts as discovered
-    waves.poll(2.0)
-    assert [bool(g.processes) for g in groups] == [True, True, True, True, False] and waves.started == 2
-    waves.poll(2.0 + fleet.WAVE_SETTLE_S + 0.1)  # the last wave starts at the latest after this
-    assert all(g.processes for g in groups) and waves.started == 3
-
-
 def test_only_graph_introspecting_nodes_are_super_clients(tmp_path):
     lockstep = robot_scenario(Scenario(lockstep=True, duration=1.0), 1, bag_dir=tmp_path)
     real_time = robot_scenario(Scenario(lockstep=False, duration=1.0), 1, bag_dir=tmp_path)
@@ -155,9 +126,8 @@ def test_a_simple_participant_sees_nothing_of_the_servers_clients(domain_id, tmp
 def test_three_lockstep_robots_through_the_fleets_discovery_server(domain_id, tmp_path):
     base = Scenario(controller='geometric_tracker', trajectory='circle', preset='paper_deadband',
                     lockstep=True, duration=6.0)
-    # in two waves (robots 1-2, then 3 once their recorders have every topic)
-    result = run_fleet(3, base, domain_id, tmp_path, timeout=150.0, discovery=OWN_SERVER, wave=2)
-    assert result['discovery']['mode'] == 'server' and result['processes'] == 13 and result['waves'] == 2
+    result = run_fleet(3, base, domain_id, tmp_path, timeout=150.0, discovery=OWN_SERVER)
+    assert result['discovery']['mode'] == 'server' and result['processes'] == 13
     assert result['discovery']['ROS_DISCOVERY_SERVER'].startswith('127.0.0.1:')
     # the server was started, then stopped cleanly with the robots
     server_log = (tmp_path / 'logs' / 'discovery_server.log').read_text()

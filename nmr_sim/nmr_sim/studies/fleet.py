@@ -57,13 +57,6 @@ OWN_SERVER = 'server'  # run_fleet(discovery=...): start a discovery server for 
 SIMPLE = 'simple'  # simple (all-to-all) discovery
 SERVER = 'discovery_server'  # the name of the fleet's own server among its processes
 SUPER_CLIENT = {'ROS_SUPER_CLIENT': 'TRUE'}
-# Robots started at once. Through one Fast DDS 2.14 discovery server 81 processes started
-# together matched within seconds; 201 did not within 10 minutes (readers of the recorders,
-# super clients, never reached the plants), as in eProsima/Fast-DDS#5767 and #6359.
-WAVE_ROBOTS = 20
-WAVE_SETTLE_S = 120.0  # longest wait for a wave before the next one starts anyway
-WAVE_GAP_S = 15.0  # between waves of robots without a recorder (nothing tells their discovery)
-RECORDER_READY = 'named topics recorded: graph polling stopped'  # record's line once it has every topic
 
 
 def robot_namespace(k: int) -> str:
@@ -212,52 +205,25 @@ def _check_alive(groups, robots: Sequence[int], server: Optional[DiscoveryServer
                                + '\n'.join(g.log(name).splitlines()[-15:]))
 
 
-class Waves:
-    """Starts the robots' processes WAVE_ROBOTS robots at a time: the next wave once every robot
-    of the last one is discovered (its recorder records all its topics, or its plant is done),
-    WAVE_GAP_S after it for robots without a recorder, WAVE_SETTLE_S after it at the latest."""
-
-    def __init__(self, groups, specs, size: int = WAVE_ROBOTS):
-        pairs = list(zip(groups, specs))
-        self._pending = [pairs[i:i + size] for i in range(0, len(pairs), size)]
-        self._current: list = []
-        self._started_at = 0.0
-        self.started = 0  # waves started so far
-
-    def poll(self, now: float) -> None:
-        if self._pending and (not self._current or self._settled(now)):
-            self._current = self._pending.pop(0)
-            for group, specs in self._current:
-                for spec in specs:
-                    group.start(spec)
-            self._started_at, self.started = now, self.started + 1
-
-    def _settled(self, now: float) -> bool:
-        waited = now - self._started_at
-        return waited > WAVE_SETTLE_S or all(
-            _plant_done(g) or (RECORDER_READY in g.log('recorder') if 'recorder' in g.processes else waited > WAVE_GAP_S)
-            for g, _ in self._current)
-
-
-def _wait_until_done(groups, robots: Sequence[int], timeout: float, work_dir: Path, waves: Waves,
+def _wait_until_done(groups, robots: Sequence[int], timeout: float, work_dir: Path,
                      server: Optional[DiscoveryServer] = None) -> UsageSampler:
-    """Start the robots wave by wave and poll until every plant is done; returns what the
-    processes used meanwhile.
+    """Poll until every plant is done; returns what the processes used meanwhile.
 
     A plant is done when it exits, or when it logged completion but has not exited
     PLANT_EXIT_GRACE_S later: hung in its DDS teardown (it is stopped with the rest)."""
     n = len(groups)
     deadline = time.monotonic() + timeout
     usage = UsageSampler()
+    procs = _processes(groups, server)
     # /proc reads cost ~10 us a process: sample 200 processes every second, 4 every 50 ms
-    every = max(0.05, 0.02 * n)
+    every = max(0.05, 0.005 * len(procs))
     done = [False] * n
     done_logged_at: List[Optional[float]] = [None] * n
     next_sample = next_log_check = 0.0
     while not all(done):
         now = time.monotonic()
         if now >= next_sample:
-            usage.sample({key: p.pid for key, p in _processes(groups, server).items() if p.poll() is None})
+            usage.sample({key: p.pid for key, p in procs.items() if p.poll() is None})
             next_sample = now + every
         if now > deadline:
             raise NmrError(f'fleet of {n} did not finish within {timeout} s (robots not done: '
@@ -265,14 +231,11 @@ def _wait_until_done(groups, robots: Sequence[int], timeout: float, work_dir: Pa
         _check_alive(groups, robots, server)
         check_logs = now >= next_log_check
         for k, g in enumerate(groups):
-            if PLANT not in g.processes:
-                continue  # its wave has not started
             if done_logged_at[k] is None and check_logs and _plant_done(g):
                 done_logged_at[k] = now
             done[k] = done[k] or g.processes[PLANT].poll() is not None or (
                 done_logged_at[k] is not None and now - done_logged_at[k] > PLANT_EXIT_GRACE_S)
         if check_logs:
-            waves.poll(now)
             next_log_check = now + 0.5
         time.sleep(0.05)  # polling child processes, not synchronising on ROS
     return usage
@@ -338,8 +301,7 @@ def _cpu_by_process(usage: UsageSampler, robots: Sequence[int]) -> tuple:
 
 def run_fleet(n: int, base: Scenario, domain_id: int, work_dir: Path, timeout: float = 300.0,
               spacing: float = 5.0, record: bool = True, own_clock: bool = True,
-              settle_time: float = 5.0, discovery: str = SIMPLE, first: int = 1,
-              wave: int = WAVE_ROBOTS) -> Dict[str, object]:
+              settle_time: float = 5.0, discovery: str = SIMPLE, first: int = 1) -> Dict[str, object]:
     """Start robots first .. first + n - 1, wait until every plant has finished its duration,
     stop everything and evaluate each robot's bag: step rate, tracking metrics and the
     cross-talk checks, with the CPU, memory and UDP traffic of the run.
@@ -351,13 +313,10 @@ def run_fleet(n: int, base: Scenario, domain_id: int, work_dir: Path, timeout: f
     ``share/nmr_sim/config/fastdds_many_participants.xml`` (unless the caller set
     FASTRTPS_DEFAULT_PROFILES_FILE), without which processes 33+ never discover each other.
 
-    The robots start ``wave`` at a time (Waves), so no more than ~4 ``wave`` processes are
-    being discovered at once.
-
     Raises NmrError when a node dies early or the run exceeds ``timeout`` wall seconds.
     """
-    if n < 1 or first < 1 or wave < 1:
-        raise NmrError('a fleet needs at least one robot, numbered from 1, started at least one at a time')
+    if n < 1 or first < 1:
+        raise NmrError('a fleet needs at least one robot, numbered from 1')
     if base.duration <= 0:
         raise NmrError('a fleet run needs a finite duration')
     work_dir = Path(work_dir)
@@ -373,16 +332,17 @@ def run_fleet(n: int, base: Scenario, domain_id: int, work_dir: Path, timeout: f
         # on any exit: stop every robot's processes at once (runs before the groups' own
         # stop_all, which then only reaps, and before the server stops), not one group after the other
         stack.callback(_stop_all_at_once, groups)
-        waves = Waves(groups, [robot_nodes(s, own_clock, super_clients=servers is not None) for s in scenarios], wave)
-        waves.poll(time.monotonic())
-        usage = _wait_until_done(groups, robots, timeout, work_dir, waves, own_server)
+        for group, s in zip(groups, scenarios):
+            for spec in robot_nodes(s, own_clock, super_clients=servers is not None):
+                group.start(spec)
+        usage = _wait_until_done(groups, robots, timeout, work_dir, own_server)
         _stop_all_at_once(groups)
         codes = [g.stop_all() for g in groups]
     wall = time.monotonic() - started
     hung_in_shutdown = _plants_stopped_after_done(groups, codes, robots, work_dir)
     cpu, cpu_totals = _cpu_by_process(usage, robots)
     result: Dict[str, object] = {
-        'robots_n': n, 'first_robot': first, 'waves': waves.started, 'lockstep': base.lockstep, 'rate_hz': base.rate,
+        'robots_n': n, 'first_robot': first, 'lockstep': base.lockstep, 'rate_hz': base.rate,
         'duration_s': base.duration, 'processes': sum(len(g.processes) for g in groups) + bool(own_server),
         'discovery': {'mode': discovery if discovery in (OWN_SERVER, SIMPLE) else 'external',
                       'ROS_DISCOVERY_SERVER': servers},
@@ -442,8 +402,6 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--real-time', action='store_true', help='real time instead of lockstep')
     parser.add_argument('--domain', type=int, default=None, help='preferred ROS_DOMAIN_ID (default: any free one)')
     parser.add_argument('--out', default='bags/fleet', help='work directory (bags, logs, fleet.json)')
-    parser.add_argument('--wave', type=int, default=WAVE_ROBOTS,
-                        help='robots started at once; the next wave once these are discovered')
     found = parser.add_mutually_exclusive_group()
     found.add_argument('--discovery-server', metavar='ADDRESS:PORT[;ADDRESS:PORT]', default=None,
                        help='use these running Fast DDS discovery servers (ROS_DISCOVERY_SERVER syntax) '
@@ -468,7 +426,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     try:
         with allocate_domain(opts.domain) as domain:
             result = run_fleet(opts.robots, base, domain, Path(opts.out), discovery=discovery,
-                               first=opts.first_robot, wave=opts.wave, timeout=opts.duration * 5 + 30 * opts.robots)
+                               first=opts.first_robot, timeout=opts.duration * 5 + 30 * opts.robots)
     except NmrError as exc:
         print(f'fleet: error: {exc}', file=sys.stderr)
         return 1
