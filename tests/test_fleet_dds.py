@@ -14,7 +14,7 @@ from rosgraph_msgs.msg import Clock
 
 from nmr_msgs_util.errors import NmrError
 from nmr_sim.studies import fleet
-from nmr_sim.studies.discovery_server import DiscoveryServer, parse_server_list
+from nmr_sim.studies.discovery_server import DiscoveryServer, Partitions, parse_server_list
 from nmr_sim.studies.fleet import OWN_SERVER, SIMPLE, cross_talk_problems, robot_nodes, robot_scenario, run_fleet
 from nmr_sim.studies.process_runner import NodeSpec, ProcessGroup
 from nmr_sim.studies.scenario import Scenario
@@ -58,6 +58,16 @@ def test_fleet_nodes_remap_clock_per_robot():
     for spec in robot_nodes(s):
         assert spec.namespace == '/robot2'
         assert ('/clock', '/robot2/clock') in spec.remappings
+
+
+def test_partitions_put_groups_of_robots_on_one_server_each():
+    servers = (('10.0.0.1', 11811), None, ('10.0.0.2', 11811))  # ids 0 and 2
+    parts = Partitions(servers, robots_per_server=2)
+    assert [parts.server_id(k) for k in range(1, 8)] == [0, 0, 2, 2, 0, 0, 2]  # round robin
+    assert parts.clients(3) == ';;10.0.0.2:11811' and parts.clients(1) == '10.0.0.1:11811'
+    assert parts.monitor == '10.0.0.1:11811;;10.0.0.2:11811'
+    # a run of robots 11.. on its own servers numbers its groups from its first robot
+    assert Partitions(servers[:1] * 2, 3, first=11).server_id(14) == 1
 
 
 def test_discovery_server_lists_parse_as_ros_discovery_server():
@@ -126,12 +136,17 @@ def test_a_simple_participant_sees_nothing_of_the_servers_clients(domain_id, tmp
 def test_three_lockstep_robots_through_the_fleets_discovery_server(domain_id, tmp_path):
     base = Scenario(controller='geometric_tracker', trajectory='circle', preset='paper_deadband',
                     lockstep=True, duration=6.0)
-    result = run_fleet(3, base, domain_id, tmp_path, timeout=150.0, discovery=OWN_SERVER)
-    assert result['discovery']['mode'] == 'server' and result['processes'] == 13
-    assert result['discovery']['ROS_DISCOVERY_SERVER'].startswith('127.0.0.1:')
-    # the server was started, then stopped cleanly with the robots
-    server_log = (tmp_path / 'logs' / 'discovery_server.log').read_text()
-    assert 'Server is running' in server_log and 'Server shut down' in server_log
+    # two discovery partitions: robots 1 and 2 clients of server 0, robot 3 of server 1
+    result = run_fleet(3, base, domain_id, tmp_path, timeout=150.0, discovery=OWN_SERVER, robots_per_server=2)
+    found = result['discovery']
+    assert found['mode'] == 'server' and found['servers'] == 2 and result['processes'] == 14
+    first, second = found['ROS_DISCOVERY_SERVER'].split(';')
+    assert first.startswith('127.0.0.1:') and second.startswith('127.0.0.1:')
+    assert [r['ROS_DISCOVERY_SERVER'] for r in result['robots']] == [first, first, ';' + second]
+    # each server was started, then stopped cleanly with the robots
+    for j in (0, 1):
+        server_log = (tmp_path / 'logs' / f'discovery_server{j}.log').read_text()
+        assert f'Server ID:          {j}' in server_log and 'Server shut down' in server_log
     # a recorder, a super client that sees the whole fleet, stops listing the graph once it
     # records every topic it was given (listing costs ~ the graph's size, 10 times a second)
     for k in (1, 2, 3):

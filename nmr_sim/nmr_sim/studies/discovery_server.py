@@ -12,7 +12,9 @@ per fleet run is what keeps parallel runs apart.
 
 The list's position is the server id (``fast-discovery-server -i ID``):
 ``"A:11811;B:11811"`` names server 0 on A and server 1 on B, two servers for redundancy
-(every client announces itself to both); ``";B:11811"`` only server 1.
+(every client announces itself to both); ``";B:11811"`` only server 1. Clients of different
+servers that are not linked never meet: discovery partitions (``Partitions``), which is how a
+fleet keeps each server's share small (one Fast DDS 2.14 server stalled past ~100 processes).
 
 ``python -m nmr_sim.studies.discovery_server`` runs one server in the foreground (host A of
 a multi-host fleet) and prints the ROS_DISCOVERY_SERVER value for the clients; in a ROS 2
@@ -29,6 +31,7 @@ import socket
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import List, Optional, Sequence, Tuple
 
@@ -89,6 +92,31 @@ def parse_server_list(text: str) -> List[Optional[Tuple[str, int]]]:
 def server_list(address: str, port: int, server_id: int = 0) -> str:
     """The ROS_DISCOVERY_SERVER value naming one server of id ``server_id``."""
     return ';' * server_id + f'{address}:{port}'
+
+
+@dataclass(frozen=True)
+class Partitions:
+    """Discovery partitions of a fleet: robots ``first``, ``first + 1``, ... in groups of
+    ``robots_per_server``, each group the clients of one server of ``servers`` (by id = list
+    position; None = no server of that id), the groups round-robin over the servers. The
+    robots of a group discover each other only; a super client of ``monitor`` sees them all."""
+
+    servers: Tuple[Optional[Tuple[str, int]], ...]
+    robots_per_server: int
+    first: int = 1
+
+    def server_id(self, robot: int) -> int:
+        present = [i for i, server in enumerate(self.servers) if server]
+        return present[((robot - self.first) // self.robots_per_server) % len(present)]
+
+    def clients(self, robot: int) -> str:
+        """ROS_DISCOVERY_SERVER of robot ``robot``'s processes: its group's server only."""
+        server_id = self.server_id(robot)
+        return server_list(*self.servers[server_id], server_id)
+
+    @property
+    def monitor(self) -> str:
+        return ';'.join(f'{s[0]}:{s[1]}' if s else '' for s in self.servers)
 
 
 class DiscoveryServer:

@@ -45,7 +45,7 @@ from nmr_msgs_util.errors import NmrError
 from nmr_msgs_util.metrics import tracking_metrics
 from nmr_msgs_util.series import load_run
 from nmr_sim.studies.cli import OneLineErrorParser
-from nmr_sim.studies.discovery_server import DiscoveryServer, parse_server_list, profiles_file
+from nmr_sim.studies.discovery_server import DiscoveryServer, Partitions, parse_server_list, profiles_file
 from nmr_sim.studies.process_runner import NodeSpec, ProcessGroup, allocate_domain, interrupt_on_sigterm
 from nmr_sim.studies.scenario import Scenario, closed_loop_nodes
 from nmr_sim.studies.usage import UsageSampler
@@ -57,6 +57,11 @@ OWN_SERVER = 'server'  # run_fleet(discovery=...): start a discovery server for 
 SIMPLE = 'simple'  # simple (all-to-all) discovery
 SERVER = 'discovery_server'  # the name of the fleet's own server among its processes
 SUPER_CLIENT = {'ROS_SUPER_CLIENT': 'TRUE'}
+# Robots per discovery server (41 processes). One Fast DDS 2.14 server matched 81 processes
+# started together within seconds, but not 201 within 10 minutes (the plants never matched
+# their recorders' readers; the same with the robots started 20 at a time), as in
+# eProsima/Fast-DDS#5767 and #6359; robots only need to discover their own robot's nodes.
+ROBOTS_PER_SERVER = 10
 
 
 def robot_namespace(k: int) -> str:
@@ -160,13 +165,13 @@ def _fleet_base(base: Scenario, n: int) -> Scenario:
         **base.plant_parameters})
 
 
-def _fleet_environment(n: int, discovery_server: Optional[str]) -> Dict[str, str]:
+def _fleet_environment(n: int, partitions: Optional[Partitions]) -> Dict[str, str]:
     """The Fast DDS profile of the fleet's processes, unless the caller set one: for clients
     of a discovery server ``fastdds_discovery.xml``; for simple discovery of more than 32
     processes per domain ``fastdds_many_participants.xml``."""
     if 'FASTRTPS_DEFAULT_PROFILES_FILE' in os.environ:
         return {}
-    if discovery_server is not None:
+    if partitions is not None:
         return {'FASTRTPS_DEFAULT_PROFILES_FILE': str(profiles_file())}
     if 4 * n > 32:
         return {'FASTRTPS_DEFAULT_PROFILES_FILE': str(
@@ -174,30 +179,39 @@ def _fleet_environment(n: int, discovery_server: Optional[str]) -> Dict[str, str
     return {}
 
 
-def _discovery(stack: ExitStack, discovery: str, work_dir: Path) -> tuple:
-    """(ROS_DISCOVERY_SERVER value or None for simple discovery, the fleet's own server or None)."""
+def _discovery(stack: ExitStack, discovery: str, work_dir: Path, robots: range,
+               robots_per_server: int) -> tuple:
+    """(Partitions, or None for simple discovery; the fleet's own servers, one per group of
+    ``robots_per_server`` robots, started here)."""
     if discovery == SIMPLE:
-        return None, None
-    if discovery == OWN_SERVER:
-        server = stack.enter_context(DiscoveryServer(work_dir / 'logs' / f'{SERVER}.log'))
-        return server.clients, server
-    parse_server_list(discovery)
-    return discovery, None
+        return None, []
+    if discovery != OWN_SERVER:
+        return Partitions(tuple(parse_server_list(discovery)), robots_per_server), []
+    servers = [stack.enter_context(DiscoveryServer(work_dir / 'logs' / f'{SERVER}{j}.log', server_id=j))
+               for j in range(-(-len(robots) // robots_per_server))]
+    return Partitions(tuple((s.address, s.port) for s in servers), robots_per_server, robots.start), servers
 
 
-def _processes(groups, server: Optional[DiscoveryServer]) -> Dict[tuple, object]:
-    """Every process of the fleet by (robot index from 0, name); the server as (None, SERVER)."""
+def _discovery_summary(discovery: str, partitions: Optional[Partitions], own_servers) -> Dict[str, object]:
+    return {'mode': discovery if discovery in (OWN_SERVER, SIMPLE) else 'external',
+            'ROS_DISCOVERY_SERVER': partitions.monitor if partitions else None,
+            'servers': len(own_servers) if own_servers else None,
+            'robots_per_server': partitions.robots_per_server if partitions else None}
+
+
+def _processes(groups, servers: Sequence[DiscoveryServer]) -> Dict[tuple, object]:
+    """Every process of the fleet by (robot index from 0, name); server j as (None, 'SERVER#j')."""
     procs = {(k, name): proc for k, g in enumerate(groups) for name, proc in g.processes.items()}
-    if server is not None:
-        procs[(None, SERVER)] = server.process
+    procs.update({(None, f'{SERVER}#{j}'): s.process for j, s in enumerate(servers)})
     return procs
 
 
-def _check_alive(groups, robots: Sequence[int], server: Optional[DiscoveryServer]) -> None:
+def _check_alive(groups, robots: Sequence[int], servers: Sequence[DiscoveryServer]) -> None:
     """NmrError naming the first node that exited early (a plant may exit once done)."""
-    if server is not None and server.process.poll() is not None:
-        raise NmrError(f'the discovery server exited (code {server.process.returncode}):\n'
-                       + server.log_path.read_text(errors='replace')[-1000:])
+    for server in servers:
+        if server.process.poll() is not None:
+            raise NmrError(f'discovery server {server.server_id} exited (code {server.process.returncode}):\n'
+                           + server.log_path.read_text(errors='replace')[-1000:])
     for k, g in zip(robots, groups):
         for name, proc in g.processes.items():
             if proc.poll() is not None and (name != PLANT or (proc.returncode != 0 and not _plant_done(g))):
@@ -206,7 +220,7 @@ def _check_alive(groups, robots: Sequence[int], server: Optional[DiscoveryServer
 
 
 def _wait_until_done(groups, robots: Sequence[int], timeout: float, work_dir: Path,
-                     server: Optional[DiscoveryServer] = None) -> UsageSampler:
+                     servers: Sequence[DiscoveryServer] = ()) -> UsageSampler:
     """Poll until every plant is done; returns what the processes used meanwhile.
 
     A plant is done when it exits, or when it logged completion but has not exited
@@ -214,7 +228,7 @@ def _wait_until_done(groups, robots: Sequence[int], timeout: float, work_dir: Pa
     n = len(groups)
     deadline = time.monotonic() + timeout
     usage = UsageSampler()
-    procs = _processes(groups, server)
+    procs = _processes(groups, servers)
     # /proc reads cost ~10 us a process: sample 200 processes every second, 4 every 50 ms
     every = max(0.05, 0.005 * len(procs))
     done = [False] * n
@@ -228,7 +242,7 @@ def _wait_until_done(groups, robots: Sequence[int], timeout: float, work_dir: Pa
         if now > deadline:
             raise NmrError(f'fleet of {n} did not finish within {timeout} s (robots not done: '
                            f'{[k for k, d in zip(robots, done) if not d]}); logs in {work_dir / "logs"}')
-        _check_alive(groups, robots, server)
+        _check_alive(groups, robots, servers)
         check_logs = now >= next_log_check
         for k, g in enumerate(groups):
             if done_logged_at[k] is None and check_logs and _plant_done(g):
@@ -295,27 +309,31 @@ def _cpu_by_process(usage: UsageSampler, robots: Sequence[int]) -> tuple:
     for (k, name), seconds in usage.cpu.items():
         if k is not None:
             per_robot[k][name] = seconds
+        name = name.split('#')[0]  # the servers together
         totals[name] = totals.get(name, 0.0) + seconds
     return per_robot, totals
 
 
 def run_fleet(n: int, base: Scenario, domain_id: int, work_dir: Path, timeout: float = 300.0,
               spacing: float = 5.0, record: bool = True, own_clock: bool = True,
-              settle_time: float = 5.0, discovery: str = SIMPLE, first: int = 1) -> Dict[str, object]:
+              settle_time: float = 5.0, discovery: str = SIMPLE, first: int = 1,
+              robots_per_server: int = ROBOTS_PER_SERVER) -> Dict[str, object]:
     """Start robots first .. first + n - 1, wait until every plant has finished its duration,
     stop everything and evaluate each robot's bag: step rate, tracking metrics and the
     cross-talk checks, with the CPU, memory and UDP traffic of the run.
 
-    ``discovery``: OWN_SERVER (a fast-discovery-server of this run, localhost; what the fleet
-    command and benchmark use), SIMPLE (the default here, as for the single-robot benchmarks),
-    or the ROS_DISCOVERY_SERVER list of servers that run already. Simple discovery stays
-    localhost-only; above 32 processes per domain it loads the Fast DDS profile
+    ``discovery``: OWN_SERVER (fast-discovery-servers of this run on localhost, one per
+    ``robots_per_server`` robots; what the fleet command and benchmark use), SIMPLE (the default
+    here, as for the single-robot benchmarks), or the ROS_DISCOVERY_SERVER list of servers that
+    run already (robot k a client of server ((k - 1) // robots_per_server) mod their count, so
+    hosts that share the list agree). Simple discovery stays localhost-only; above 32
+    processes per domain it loads the Fast DDS profile
     ``share/nmr_sim/config/fastdds_many_participants.xml`` (unless the caller set
     FASTRTPS_DEFAULT_PROFILES_FILE), without which processes 33+ never discover each other.
 
     Raises NmrError when a node dies early or the run exceeds ``timeout`` wall seconds.
     """
-    if n < 1 or first < 1:
+    if n < 1 or first < 1 or robots_per_server < 1:
         raise NmrError('a fleet needs at least one robot, numbered from 1')
     if base.duration <= 0:
         raise NmrError('a fleet run needs a finite duration')
@@ -325,17 +343,18 @@ def run_fleet(n: int, base: Scenario, domain_id: int, work_dir: Path, timeout: f
     scenarios = [robot_scenario(base, k, spacing, work_dir / 'bags' if record else None) for k in robots]
     started = time.monotonic()
     with ExitStack() as stack:
-        servers, own_server = _discovery(stack, discovery, work_dir)
-        env = _fleet_environment(n, servers)
-        groups = [stack.enter_context(ProcessGroup(domain_id, work_dir / 'logs' / f'robot{k}', env, servers))
+        partitions, own_servers = _discovery(stack, discovery, work_dir, robots, robots_per_server)
+        env = _fleet_environment(n, partitions)
+        groups = [stack.enter_context(ProcessGroup(domain_id, work_dir / 'logs' / f'robot{k}', env,
+                                                   partitions.clients(k) if partitions else None))
                   for k in robots]
         # on any exit: stop every robot's processes at once (runs before the groups' own
         # stop_all, which then only reaps, and before the server stops), not one group after the other
         stack.callback(_stop_all_at_once, groups)
         for group, s in zip(groups, scenarios):
-            for spec in robot_nodes(s, own_clock, super_clients=servers is not None):
+            for spec in robot_nodes(s, own_clock, super_clients=partitions is not None):
                 group.start(spec)
-        usage = _wait_until_done(groups, robots, timeout, work_dir, own_server)
+        usage = _wait_until_done(groups, robots, timeout, work_dir, own_servers)
         _stop_all_at_once(groups)
         codes = [g.stop_all() for g in groups]
     wall = time.monotonic() - started
@@ -343,11 +362,11 @@ def run_fleet(n: int, base: Scenario, domain_id: int, work_dir: Path, timeout: f
     cpu, cpu_totals = _cpu_by_process(usage, robots)
     result: Dict[str, object] = {
         'robots_n': n, 'first_robot': first, 'lockstep': base.lockstep, 'rate_hz': base.rate,
-        'duration_s': base.duration, 'processes': sum(len(g.processes) for g in groups) + bool(own_server),
-        'discovery': {'mode': discovery if discovery in (OWN_SERVER, SIMPLE) else 'external',
-                      'ROS_DISCOVERY_SERVER': servers},
+        'duration_s': base.duration, 'processes': sum(len(g.processes) for g in groups) + len(own_servers),
+        'discovery': _discovery_summary(discovery, partitions, own_servers),
         'wall_s': wall, 'cpu_s_by_process': cpu_totals, **usage.summary(),
         'robots': [{'robot': k, 'namespace': s.namespace, 'exit_codes': codes[i], 'cpu_s': cpu[i],
+                    'ROS_DISCOVERY_SERVER': groups[i].env.get('ROS_DISCOVERY_SERVER'),
                     **(_evaluate_bag(s, settle_time) if record else {})}
                    for i, (k, s) in enumerate(zip(robots, scenarios))],
         'plants_stopped_after_done': hung_in_shutdown}
@@ -404,11 +423,30 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--out', default='bags/fleet', help='work directory (bags, logs, fleet.json)')
     found = parser.add_mutually_exclusive_group()
     found.add_argument('--discovery-server', metavar='ADDRESS:PORT[;ADDRESS:PORT]', default=None,
-                       help='use these running Fast DDS discovery servers (ROS_DISCOVERY_SERVER syntax) '
-                            'instead of starting one: a fleet over several hosts')
+                       help='use these running Fast DDS discovery servers (ROS_DISCOVERY_SERVER syntax, position '
+                            '= server id) instead of starting them: a fleet over several hosts')
     found.add_argument('--simple-discovery', action='store_true',
                        help='no discovery server: simple (all-to-all) discovery, localhost only')
+    parser.add_argument('--robots-per-server', type=int, default=ROBOTS_PER_SERVER,
+                        help='robots that share a discovery server (and see each other in the graph)')
     return parser
+
+
+def _report(result: Dict[str, object], problems: List[str]) -> str:
+    found = result['discovery']
+    how = (f'{found["servers"] or "external"} discovery server(s), {found["robots_per_server"]} robots each'
+           if found['ROS_DISCOVERY_SERVER'] else 'simple discovery')
+    lines = [f'fleet: {result["robots_n"]} robots ({result["processes"]} processes, {how}), wall '
+             f'{result["wall_s"]:.1f} s, per robot {result["per_robot_steps_per_s_mean"]:.0f} steps/s, '
+             f'all robots {result["aggregate_steps_per_s"]:.0f} steps/s', *usage_lines(result),
+             'cross-talk: ' + ('none' if not problems else '; '.join(problems))]
+    if found['ROS_DISCOVERY_SERVER']:
+        lines.append(f'the whole fleet\'s graph (while it runs): ROS_DISCOVERY_SERVER="{found["ROS_DISCOVERY_SERVER"]}" '
+                     'ROS_SUPER_CLIENT=TRUE')
+    if result['plants_stopped_after_done']:
+        lines.append(f'note: the plants of robots {result["plants_stopped_after_done"]} completed but hung in '
+                     'their DDS shutdown and were stopped by a signal')
+    return '\n'.join(lines)
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
@@ -420,13 +458,16 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             parse_server_list(opts.discovery_server)
     except NmrError as exc:
         parser.error(str(exc))
+    if opts.robots < 1 or opts.first_robot < 1 or opts.robots_per_server < 1:
+        parser.error('--robots, --first-robot and --robots-per-server must be at least 1')
     base = Scenario(controller=opts.controller, trajectory=opts.trajectory, preset=opts.preset,
                     lockstep=not opts.real_time, rate=opts.rate, duration=opts.duration)
     interrupt_on_sigterm()  # a CI timeout or `timeout` must stop the robots too, not orphan 4 n processes
     try:
         with allocate_domain(opts.domain) as domain:
             result = run_fleet(opts.robots, base, domain, Path(opts.out), discovery=discovery,
-                               first=opts.first_robot, timeout=opts.duration * 5 + 30 * opts.robots)
+                               first=opts.first_robot, robots_per_server=opts.robots_per_server,
+                               timeout=opts.duration * 5 + 30 * opts.robots)
     except NmrError as exc:
         print(f'fleet: error: {exc}', file=sys.stderr)
         return 1
@@ -435,15 +476,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return 130
     problems = cross_talk_problems(result)
     Path(opts.out, 'fleet.json').write_text(json.dumps(result, indent=1, default=str) + '\n')
-    how = result['discovery']['ROS_DISCOVERY_SERVER'] or 'simple discovery'
-    print(f'fleet: {opts.robots} robots ({result["processes"]} processes, discovery: {how}), wall '
-          f'{result["wall_s"]:.1f} s, per robot {result["per_robot_steps_per_s_mean"]:.0f} steps/s, '
-          f'all robots {result["aggregate_steps_per_s"]:.0f} steps/s')
-    print('\n'.join(usage_lines(result)))
-    print('cross-talk: ' + ('none' if not problems else '; '.join(problems)))
-    if result['plants_stopped_after_done']:
-        print(f'note: the plants of robots {result["plants_stopped_after_done"]} completed but hung in '
-              'their DDS shutdown and were stopped by a signal')
+    print(_report(result, problems))
     return 0 if not problems else 1
 
 
