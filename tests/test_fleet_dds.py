@@ -13,7 +13,7 @@ from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 
 from nmr_msgs_util.errors import NmrError
-from nmr_sim.studies import fleet
+from nmr_sim.studies import fleet, fleet_launch
 from nmr_sim.studies.discovery_server import DiscoveryServer, Partitions, parse_server_list
 from nmr_sim.studies.fleet import OWN_SERVER, SIMPLE, cross_talk_problems, robot_nodes, robot_scenario, run_fleet
 from nmr_sim.studies.process_runner import NodeSpec, ProcessGroup
@@ -98,6 +98,50 @@ def test_process_group_carries_exactly_the_given_discovery_server(monkeypatch, t
     assert client.env['ROS_DOMAIN_ID'] == '42' and client.env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SUBNET'
 
 
+class FakeProcess:
+    pid, returncode = 0, None
+
+    def poll(self):
+        return self.returncode
+
+
+class FakeGroup:
+    """What Launch uses of a ProcessGroup: start, processes, log."""
+
+    def __init__(self):
+        self.processes, self.logs = {}, {}
+
+    def start(self, spec):
+        self.processes[spec.name] = FakeProcess()
+
+    def log(self, name):
+        return self.logs.get(name, '')
+
+
+def test_robots_start_in_waves_and_stop_once_done(monkeypatch):
+    signalled = []
+    monkeypatch.setattr(fleet_launch, 'signal_group', lambda proc, sig: signalled.append(proc))
+    groups = [FakeGroup() for _ in range(5)]
+    specs = [[NodeSpec('nmr_msgs_util', 'record', 'recorder'), NodeSpec('nmr_sim', 'diff_drive_sim', fleet.PLANT)]] * 5
+    launch = fleet_launch.Launch(groups, specs, range(1, 6), wave=2)
+    launch.poll(0.0)
+    assert [bool(g.processes) for g in groups] == [True, True, False, False, False] and launch.waves == 1
+    groups[0].logs['recorder'] = fleet_launch.RECORDER_READY
+    launch.poll(1.0)
+    assert not groups[2].processes  # robot 2 is not discovered yet
+    groups[1].logs[fleet.PLANT] = fleet_launch.PLANT_DONE  # done counts as discovered
+    launch.poll(2.0)
+    assert [bool(g.processes) for g in groups] == [True, True, True, True, False] and launch.waves == 2
+    # robot 2's plant is done: its other nodes are stopped a moment later, not at the fleet's end
+    launch.poll(2.0 + fleet_launch.ROBOT_LINGER_S + 0.1)
+    assert signalled == [groups[1].processes['recorder']] and not launch.done[1]
+    groups[1].processes[fleet.PLANT].returncode = 0  # the plant has exited
+    launch.poll(5.0)
+    assert launch.done == [False, True, False, False, False]
+    launch.poll(2.0 + fleet_launch.WAVE_SETTLE_S + 0.1)  # the last wave starts at the latest after this
+    assert all(g.processes for g in groups) and launch.waves == 3
+
+
 def test_only_graph_introspecting_nodes_are_super_clients(tmp_path):
     lockstep = robot_scenario(Scenario(lockstep=True, duration=1.0), 1, bag_dir=tmp_path)
     real_time = robot_scenario(Scenario(lockstep=False, duration=1.0), 1, bag_dir=tmp_path)
@@ -143,6 +187,7 @@ def test_three_lockstep_robots_through_the_fleets_discovery_server(domain_id, tm
     first, second = found['ROS_DISCOVERY_SERVER'].split(';')
     assert first.startswith('127.0.0.1:') and second.startswith('127.0.0.1:')
     assert [r['ROS_DISCOVERY_SERVER'] for r in result['robots']] == [first, first, ';' + second]
+    assert result['waves'] == 1
     # each server was started, then stopped cleanly with the robots
     for j in (0, 1):
         server_log = (tmp_path / 'logs' / f'discovery_server{j}.log').read_text()

@@ -30,7 +30,6 @@ import argparse
 import dataclasses
 import json
 import os
-import signal
 import sys
 import time
 from contextlib import ExitStack
@@ -46,16 +45,13 @@ from nmr_msgs_util.metrics import tracking_metrics
 from nmr_msgs_util.series import load_run
 from nmr_sim.studies.cli import OneLineErrorParser
 from nmr_sim.studies.discovery_server import DiscoveryServer, Partitions, parse_server_list, profiles_file
+from nmr_sim.studies.fleet_launch import PLANT, SERVER, WAVE_ROBOTS, Launch, plant_done, run_until_done, stop_all_at_once
 from nmr_sim.studies.process_runner import NodeSpec, ProcessGroup, allocate_domain, interrupt_on_sigterm
 from nmr_sim.studies.scenario import Scenario, closed_loop_nodes
 from nmr_sim.studies.usage import UsageSampler
 
-PLANT = 'diff_drive_sim'
-PLANT_DONE = ']: done: simulated '  # node_main's log line of a Completed plant
-PLANT_EXIT_GRACE_S = 15.0  # after that line, for its own clean exit
 OWN_SERVER = 'server'  # run_fleet(discovery=...): start a discovery server for the run
 SIMPLE = 'simple'  # simple (all-to-all) discovery
-SERVER = 'discovery_server'  # the name of the fleet's own server among its processes
 SUPER_CLIENT = {'ROS_SUPER_CLIENT': 'TRUE'}
 # Robots per discovery server (41 processes). One Fast DDS 2.14 server matched 81 processes
 # started together within seconds, but not 201 within 10 minutes (the plants never matched
@@ -125,35 +121,6 @@ def _metrics(run, settle_time: float) -> Dict[str, float]:
         return tracking_metrics(run, settle_time=0.0)
 
 
-def _stop_all_at_once(groups, timeout: float = 20.0, abort_wait: float = 2.0) -> None:
-    """Stop every live process of every group together: one SIGINT each, a shared deadline
-    for a clean exit, then SIGABRT (a node's faulthandler logs where it hangs) and SIGKILL
-    to what is left, so the groups' own stop_all only reaps. (A second SIGINT would cut a
-    clean shutdown short; and one group after the other, each with its own deadline, took
-    minutes when several nodes hung in Fast DDS's endpoint teardown.)"""
-    procs = [p for g in groups for p in g.processes.values() if p.poll() is None]
-    for sig, wait in ((signal.SIGINT, timeout), (signal.SIGABRT, abort_wait), (signal.SIGKILL, 0.0)):
-        for proc in procs:
-            if proc.poll() is None:
-                try:
-                    os.killpg(proc.pid, sig)
-                except ProcessLookupError:
-                    pass
-        deadline = time.monotonic() + wait
-        while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
-            time.sleep(0.05)  # waiting for child processes to exit
-        procs = [p for p in procs if p.poll() is None]
-        if not procs:
-            return
-
-
-def _plant_done(group: ProcessGroup) -> bool:
-    """The plant logged its Completed line (node_main: "done: simulated ..."): it has
-    simulated its duration and flushed its last samples to the recorder, even if it then
-    hangs in rclpy's destroy_node (seen in Fast DDS 2.14 with 80 processes)."""
-    return PLANT_DONE in group.log(PLANT)
-
-
 def _fleet_base(base: Scenario, n: int) -> Scenario:
     """Discovery of 4 n participants on one host takes long on a loaded machine: give the
     plants' first lockstep step time (the plant's own default is 60 s) and the first answers,
@@ -199,69 +166,13 @@ def _discovery_summary(discovery: str, partitions: Optional[Partitions], own_ser
             'robots_per_server': partitions.robots_per_server if partitions else None}
 
 
-def _processes(groups, servers: Sequence[DiscoveryServer]) -> Dict[tuple, object]:
-    """Every process of the fleet by (robot index from 0, name); server j as (None, 'SERVER#j')."""
-    procs = {(k, name): proc for k, g in enumerate(groups) for name, proc in g.processes.items()}
-    procs.update({(None, f'{SERVER}#{j}'): s.process for j, s in enumerate(servers)})
-    return procs
-
-
-def _check_alive(groups, robots: Sequence[int], servers: Sequence[DiscoveryServer]) -> None:
-    """NmrError naming the first node that exited early (a plant may exit once done)."""
-    for server in servers:
-        if server.process.poll() is not None:
-            raise NmrError(f'discovery server {server.server_id} exited (code {server.process.returncode}):\n'
-                           + server.log_path.read_text(errors='replace')[-1000:])
-    for k, g in zip(robots, groups):
-        for name, proc in g.processes.items():
-            if proc.poll() is not None and (name != PLANT or (proc.returncode != 0 and not _plant_done(g))):
-                raise NmrError(f'robot{k}/{name} exited early (code {proc.returncode}):\n'
-                               + '\n'.join(g.log(name).splitlines()[-15:]))
-
-
-def _wait_until_done(groups, robots: Sequence[int], timeout: float, work_dir: Path,
-                     servers: Sequence[DiscoveryServer] = ()) -> UsageSampler:
-    """Poll until every plant is done; returns what the processes used meanwhile.
-
-    A plant is done when it exits, or when it logged completion but has not exited
-    PLANT_EXIT_GRACE_S later: hung in its DDS teardown (it is stopped with the rest)."""
-    n = len(groups)
-    deadline = time.monotonic() + timeout
-    usage = UsageSampler()
-    procs = _processes(groups, servers)
-    # /proc reads cost ~10 us a process: sample 200 processes every second, 4 every 50 ms
-    every = max(0.05, 0.005 * len(procs))
-    done = [False] * n
-    done_logged_at: List[Optional[float]] = [None] * n
-    next_sample = next_log_check = 0.0
-    while not all(done):
-        now = time.monotonic()
-        if now >= next_sample:
-            usage.sample({key: p.pid for key, p in procs.items() if p.poll() is None})
-            next_sample = now + every
-        if now > deadline:
-            raise NmrError(f'fleet of {n} did not finish within {timeout} s (robots not done: '
-                           f'{[k for k, d in zip(robots, done) if not d]}); logs in {work_dir / "logs"}')
-        _check_alive(groups, robots, servers)
-        check_logs = now >= next_log_check
-        for k, g in enumerate(groups):
-            if done_logged_at[k] is None and check_logs and _plant_done(g):
-                done_logged_at[k] = now
-            done[k] = done[k] or g.processes[PLANT].poll() is not None or (
-                done_logged_at[k] is not None and now - done_logged_at[k] > PLANT_EXIT_GRACE_S)
-        if check_logs:
-            next_log_check = now + 0.5
-        time.sleep(0.05)  # polling child processes, not synchronising on ROS
-    return usage
-
-
 def _plants_stopped_after_done(groups, codes, robots: Sequence[int], work_dir: Path) -> List[int]:
     """Robots whose plant completed and was then stopped by a signal (its data is all there);
     NmrError for a plant that failed."""
     hung_in_shutdown = []
     for k, g, c in zip(robots, groups, codes):
         if c[PLANT] != 0:
-            if c[PLANT] < 0 and _plant_done(g):
+            if c[PLANT] < 0 and plant_done(g):
                 hung_in_shutdown.append(k)
                 continue
             raise NmrError(f'robot{k}: the plant failed (code {c[PLANT]}):\n'
@@ -317,7 +228,7 @@ def _cpu_by_process(usage: UsageSampler, robots: Sequence[int]) -> tuple:
 def run_fleet(n: int, base: Scenario, domain_id: int, work_dir: Path, timeout: float = 300.0,
               spacing: float = 5.0, record: bool = True, own_clock: bool = True,
               settle_time: float = 5.0, discovery: str = SIMPLE, first: int = 1,
-              robots_per_server: int = ROBOTS_PER_SERVER) -> Dict[str, object]:
+              robots_per_server: int = ROBOTS_PER_SERVER, wave: int = WAVE_ROBOTS) -> Dict[str, object]:
     """Start robots first .. first + n - 1, wait until every plant has finished its duration,
     stop everything and evaluate each robot's bag: step rate, tracking metrics and the
     cross-talk checks, with the CPU, memory and UDP traffic of the run.
@@ -331,9 +242,10 @@ def run_fleet(n: int, base: Scenario, domain_id: int, work_dir: Path, timeout: f
     ``share/nmr_sim/config/fastdds_many_participants.xml`` (unless the caller set
     FASTRTPS_DEFAULT_PROFILES_FILE), without which processes 33+ never discover each other.
 
+    Robots start ``wave`` at a time and stop once done (fleet_launch.Launch).
     Raises NmrError when a node dies early or the run exceeds ``timeout`` wall seconds.
     """
-    if n < 1 or first < 1 or robots_per_server < 1:
+    if n < 1 or first < 1 or robots_per_server < 1 or wave < 1:
         raise NmrError('a fleet needs at least one robot, numbered from 1')
     if base.duration <= 0:
         raise NmrError('a fleet run needs a finite duration')
@@ -348,20 +260,19 @@ def run_fleet(n: int, base: Scenario, domain_id: int, work_dir: Path, timeout: f
         groups = [stack.enter_context(ProcessGroup(domain_id, work_dir / 'logs' / f'robot{k}', env,
                                                    partitions.clients(k) if partitions else None))
                   for k in robots]
+        launch = Launch(groups, [robot_nodes(s, own_clock, super_clients=partitions is not None)
+                                 for s in scenarios], robots, wave)
         # on any exit: stop every robot's processes at once (runs before the groups' own
-        # stop_all, which then only reaps, and before the server stops), not one group after the other
-        stack.callback(_stop_all_at_once, groups)
-        for group, s in zip(groups, scenarios):
-            for spec in robot_nodes(s, own_clock, super_clients=partitions is not None):
-                group.start(spec)
-        usage = _wait_until_done(groups, robots, timeout, work_dir, own_servers)
-        _stop_all_at_once(groups)
+        # stop_all, which then only reaps, and before the servers stop), not one group after the other
+        stack.callback(lambda: stop_all_at_once(groups, launch.signalled))
+        usage = run_until_done(launch, timeout, work_dir, own_servers)
+        stop_all_at_once(groups, launch.signalled)
         codes = [g.stop_all() for g in groups]
     wall = time.monotonic() - started
     hung_in_shutdown = _plants_stopped_after_done(groups, codes, robots, work_dir)
     cpu, cpu_totals = _cpu_by_process(usage, robots)
     result: Dict[str, object] = {
-        'robots_n': n, 'first_robot': first, 'lockstep': base.lockstep, 'rate_hz': base.rate,
+        'robots_n': n, 'first_robot': first, 'waves': launch.waves, 'lockstep': base.lockstep, 'rate_hz': base.rate,
         'duration_s': base.duration, 'processes': sum(len(g.processes) for g in groups) + len(own_servers),
         'discovery': _discovery_summary(discovery, partitions, own_servers),
         'wall_s': wall, 'cpu_s_by_process': cpu_totals, **usage.summary(),
@@ -421,6 +332,8 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--real-time', action='store_true', help='real time instead of lockstep')
     parser.add_argument('--domain', type=int, default=None, help='preferred ROS_DOMAIN_ID (default: any free one)')
     parser.add_argument('--out', default='bags/fleet', help='work directory (bags, logs, fleet.json)')
+    parser.add_argument('--wave', type=int, default=WAVE_ROBOTS,
+                        help='robots started at once; the next wave once these are discovered')
     found = parser.add_mutually_exclusive_group()
     found.add_argument('--discovery-server', metavar='ADDRESS:PORT[;ADDRESS:PORT]', default=None,
                        help='use these running Fast DDS discovery servers (ROS_DISCOVERY_SERVER syntax, position '
@@ -458,15 +371,15 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             parse_server_list(opts.discovery_server)
     except NmrError as exc:
         parser.error(str(exc))
-    if opts.robots < 1 or opts.first_robot < 1 or opts.robots_per_server < 1:
-        parser.error('--robots, --first-robot and --robots-per-server must be at least 1')
+    if min(opts.robots, opts.first_robot, opts.robots_per_server, opts.wave) < 1:
+        parser.error('--robots, --first-robot, --robots-per-server and --wave must be at least 1')
     base = Scenario(controller=opts.controller, trajectory=opts.trajectory, preset=opts.preset,
                     lockstep=not opts.real_time, rate=opts.rate, duration=opts.duration)
     interrupt_on_sigterm()  # a CI timeout or `timeout` must stop the robots too, not orphan 4 n processes
     try:
         with allocate_domain(opts.domain) as domain:
             result = run_fleet(opts.robots, base, domain, Path(opts.out), discovery=discovery,
-                               first=opts.first_robot, robots_per_server=opts.robots_per_server,
+                               first=opts.first_robot, robots_per_server=opts.robots_per_server, wave=opts.wave,
                                timeout=opts.duration * 5 + 30 * opts.robots)
     except NmrError as exc:
         print(f'fleet: error: {exc}', file=sys.stderr)
