@@ -1,5 +1,6 @@
 """Several namespaced robots in one ROS domain, each with its own lockstep clock, found
 through the fleet's own Fast DDS discovery server (or simple discovery)."""
+import itertools
 import time
 
 import pytest
@@ -99,7 +100,10 @@ def test_process_group_carries_exactly_the_given_discovery_server(monkeypatch, t
 
 
 class FakeProcess:
-    pid, returncode = 0, None
+    pids = itertools.count(1000)
+
+    def __init__(self):
+        self.pid, self.returncode = next(self.pids), None
 
     def poll(self):
         return self.returncode
@@ -138,6 +142,12 @@ def test_robots_start_in_waves_and_stop_once_done(monkeypatch):
     groups[1].processes[fleet.PLANT].returncode = 0  # the plant has exited
     launch.poll(5.0)
     assert launch.done == [False, True, False, False, False]
+    # a plant that exits at once after its done line: its robot is stopped all the same
+    groups[0].logs[fleet.PLANT] = fleet_launch.PLANT_DONE
+    groups[0].processes[fleet.PLANT].returncode = 0
+    launch.poll(6.0)
+    launch.poll(6.0 + fleet_launch.ROBOT_LINGER_S + 0.1)
+    assert launch.done[0] and signalled[-1] is groups[0].processes['recorder']
     launch.poll(2.0 + fleet_launch.WAVE_SETTLE_S + 0.1)  # the last wave starts at the latest after this
     assert all(g.processes for g in groups) and launch.waves == 3
 

@@ -16,9 +16,10 @@ The list's position is the server id (``fast-discovery-server -i ID``):
 servers that are not linked never meet: discovery partitions (``Partitions``), which is how a
 fleet keeps each server's share small (one Fast DDS 2.14 server stalled past ~100 processes).
 
-``python -m nmr_sim.studies.discovery_server`` runs one server in the foreground (host A of
-a multi-host fleet) and prints the ROS_DISCOVERY_SERVER value for the clients; in a ROS 2
-install ``fastdds discovery -i 0 -l 0.0.0.0 -p 11811`` does the same.
+``python -m nmr_sim.studies.discovery_server -n K`` runs K servers in the foreground (host A of
+a multi-host fleet, one per partition) and prints the ROS_DISCOVERY_SERVER list for the
+clients; in a ROS 2 install ``fastdds discovery -i ID -l 0.0.0.0 -p PORT`` starts one (add
+``-x nmr_discovery_server@<share/nmr_sim/config/fastdds_discovery.xml>`` for its buffers).
 """
 from __future__ import annotations
 
@@ -31,6 +32,7 @@ import socket
 import subprocess
 import sys
 import time
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 from typing import List, Optional, Sequence, Tuple
@@ -177,29 +179,39 @@ class DiscoveryServer:
         return reap(self.process, timeout)
 
 
-def main(argv: Optional[Sequence[str]] = None) -> int:
+def _parser() -> argparse.ArgumentParser:
     parser = OneLineErrorParser(prog='discovery_server', description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument('-l', '--address', default='0.0.0.0', help='IPv4 address to listen on (0.0.0.0: every interface)')
-    parser.add_argument('-p', '--port', type=int, default=DEFAULT_PORT, help='UDP port')
-    parser.add_argument('-i', '--server-id', type=int, default=0, help='position in ROS_DISCOVERY_SERVER (0..255)')
-    parser.add_argument('--log', default='discovery_server.log', help='the server\'s output')
+    parser.add_argument('-p', '--port', type=int, default=DEFAULT_PORT, help='UDP port of the first server')
+    parser.add_argument('-i', '--server-id', type=int, default=0, help='id (position in ROS_DISCOVERY_SERVER) of the first')
+    parser.add_argument('-n', '--servers', type=int, default=1,
+                        help='servers with ids i, i+1, ... on ports p, p+1, ...: one per fleet partition')
+    parser.add_argument('--log-dir', default='.', help='where discovery_server<ID>.log go')
+    return parser
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    parser = _parser()
     opts = parser.parse_args(argv)
     try:
         ipaddress.IPv4Address(opts.address)
-        if not 0 < opts.port < 65536 or not 0 <= opts.server_id <= 255:
+        ids, ports = range(opts.server_id, opts.server_id + opts.servers), range(opts.port, opts.port + opts.servers)
+        if opts.servers < 1 or not (0 < ports[0] and ports[-1] < 65536 and 0 <= ids[0] and ids[-1] <= 255):
             raise ValueError
     except ValueError:
-        parser.error('expected an IPv4 address, a port 1..65535 and a server id 0..255')
+        parser.error('expected an IPv4 address, ports within 1..65535 and server ids within 0..255')
     interrupt_on_sigterm()
     try:
-        with DiscoveryServer(Path(opts.log), opts.address, opts.port, opts.server_id) as server:
-            print(f'discovery server {opts.server_id} on {opts.address}:{server.port} (log {opts.log}); clients: '
-                  f'export ROS_DISCOVERY_SERVER="{server_list("<this host>", server.port, opts.server_id)}"',
-                  flush=True)
-            while server.process.poll() is None:
+        with ExitStack() as stack:
+            servers = [stack.enter_context(DiscoveryServer(Path(opts.log_dir) / f'discovery_server{i}.log', opts.address,
+                                                           port, i)) for i, port in zip(ids, ports)]
+            listing = ';' * ids[0] + ';'.join(f'<this host>:{s.port}' for s in servers)
+            print(f'{len(servers)} discovery server(s) on {opts.address}, ids {ids[0]}..{ids[-1]}, ports '
+                  f'{ports[0]}..{ports[-1]}; clients: ROS_DISCOVERY_SERVER="{listing}"', flush=True)
+            while all(s.process.poll() is None for s in servers):
                 time.sleep(0.5)  # waiting for Ctrl-C
-            print(f'discovery_server: error: the server exited (code {server.process.returncode})', file=sys.stderr)
+            print('discovery_server: error: a server exited; see its log', file=sys.stderr)
             return 1
     except NmrError as exc:
         print(f'discovery_server: error: {exc}', file=sys.stderr)

@@ -74,20 +74,23 @@ class Launch:
         self.waves = 0
         self.done = [False] * len(self.groups)
         self._done_at: List[Optional[float]] = [None] * len(self.groups)
+        self._stopped = [False] * len(self.groups)
         self.signalled: set = set()  # pids stopped early, with SIGINT
 
     def poll(self, now: float) -> None:
         """Note the plants that are done, stop their robots, start the next wave when due."""
         for k, group in enumerate(self.groups):
-            if PLANT not in group.processes or self.done[k]:
+            if PLANT not in group.processes or (self.done[k] and self._stopped[k]):
                 continue
             exited = group.processes[PLANT].poll() is not None
             if self._done_at[k] is None and (plant_done(group) or (exited and group.processes[PLANT].returncode == 0)):
                 self._done_at[k] = now  # (a plant that failed is left to check_alive)
-            if self._done_at[k] is not None and (exited or now - self._done_at[k] > PLANT_EXIT_GRACE_S):
-                self.done[k] = True
-            if self._done_at[k] is not None and now - self._done_at[k] > ROBOT_LINGER_S:
+            if self._done_at[k] is None:
+                continue
+            self.done[k] = self.done[k] or exited or now - self._done_at[k] > PLANT_EXIT_GRACE_S
+            if now - self._done_at[k] > ROBOT_LINGER_S and not self._stopped[k]:
                 self._stop_robot(group)
+                self._stopped[k] = True
         if self._pending and (not self._current or self._settled(now)):
             self._current = self._pending.pop(0)
             for k in self._current:
