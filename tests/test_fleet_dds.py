@@ -123,6 +123,7 @@ class FakeGroup:
 
 
 def test_robots_start_in_waves_and_stop_once_done(monkeypatch):
+    # a wave starts once every robot of the last one is done; a robot stops once its plant is
     signalled = []
     monkeypatch.setattr(fleet_launch, 'signal_group', lambda proc, sig: signalled.append(proc))
     groups = [FakeGroup() for _ in range(5)]
@@ -130,25 +131,24 @@ def test_robots_start_in_waves_and_stop_once_done(monkeypatch):
     launch = fleet_launch.Launch(groups, specs, range(1, 6), wave=2)
     launch.poll(0.0)
     assert [bool(g.processes) for g in groups] == [True, True, False, False, False] and launch.waves == 1
-    groups[0].logs['recorder'] = fleet_launch.RECORDER_READY
+    groups[1].logs[fleet.PLANT] = fleet_launch.PLANT_DONE
     launch.poll(1.0)
-    assert not groups[2].processes  # robot 2 is not discovered yet
-    groups[1].logs[fleet.PLANT] = fleet_launch.PLANT_DONE  # done counts as discovered
-    launch.poll(2.0)
-    assert [bool(g.processes) for g in groups] == [True, True, True, True, False] and launch.waves == 2
+    assert not groups[2].processes  # robot 1 is not done yet
     # robot 2's plant is done: its other nodes are stopped a moment later, not at the fleet's end
-    launch.poll(2.0 + fleet_launch.ROBOT_LINGER_S + 0.1)
+    launch.poll(1.0 + fleet_launch.ROBOT_LINGER_S + 0.1)
     assert signalled == [groups[1].processes['recorder']] and not launch.done[1]
     groups[1].processes[fleet.PLANT].returncode = 0  # the plant has exited
     launch.poll(5.0)
-    assert launch.done == [False, True, False, False, False]
-    # a plant that exits at once after its done line: its robot is stopped all the same
+    assert launch.done == [False, True, False, False, False] and launch.waves == 1
+    # a plant that exits at once after its done line: its robot is stopped all the same, and
+    # with every robot of the wave done the next wave starts
     groups[0].logs[fleet.PLANT] = fleet_launch.PLANT_DONE
     groups[0].processes[fleet.PLANT].returncode = 0
     launch.poll(6.0)
+    assert [bool(g.processes) for g in groups] == [True, True, True, True, False] and launch.waves == 2
     launch.poll(6.0 + fleet_launch.ROBOT_LINGER_S + 0.1)
     assert launch.done[0] and signalled[-1] is groups[0].processes['recorder']
-    launch.poll(2.0 + fleet_launch.WAVE_SETTLE_S + 0.1)  # the last wave starts at the latest after this
+    launch.poll(6.0 + fleet_launch.WAVE_SETTLE_S + 0.1)  # the last wave starts at the latest after this
     assert all(g.processes for g in groups) and launch.waves == 3
 
 

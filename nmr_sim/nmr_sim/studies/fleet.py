@@ -333,7 +333,7 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--domain', type=int, default=None, help='preferred ROS_DOMAIN_ID (default: any free one)')
     parser.add_argument('--out', default='bags/fleet', help='work directory (bags, logs, fleet.json)')
     parser.add_argument('--wave', type=int, default=WAVE_ROBOTS,
-                        help='robots started at once; the next wave once these are discovered')
+                        help="robots started at once; the next wave once these are done")
     found = parser.add_mutually_exclusive_group()
     found.add_argument('--discovery-server', metavar='ADDRESS:PORT[;ADDRESS:PORT]', default=None,
                        help='use these running Fast DDS discovery servers (ROS_DISCOVERY_SERVER syntax, position '

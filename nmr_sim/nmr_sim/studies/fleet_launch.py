@@ -1,12 +1,13 @@
 """Starting, watching and stopping the processes of a fleet (``nmr_sim.studies.fleet``).
 
-Robots start ``wave`` at a time: the next wave once every robot of the last one is
-discovered (its recorder records all its topics, or its plant is done). A robot is stopped
-as soon as its plant is done: its controller, reference and recorder would otherwise keep
-polling (timers at 10-20 Hz) until the last robot finishes. Both bound the processes that
-compete for the cores while others are being discovered: with 201 processes started
-together (50 robots) the waiting nodes' timers took 1.6 of the 2 cores here, discovery
-starved, and after 15 minutes most robots had not matched, with one server or five.
+Robots start ``wave`` at a time: the next wave once every robot of the last one is done.
+A robot is stopped as soon as its plant is done: its controller, reference and recorder
+would otherwise keep polling (timers at 10-20 Hz) until the last robot finishes. Both bound
+the processes alive at a time. With 201 processes started together (50 robots) the waiting
+nodes' timers took 1.6 of the 2 cores here and after 15 minutes most robots had not matched,
+with one discovery server or five; a wave of 20 started while the previous 20 robots were
+stepping never matched either (Fast DDS 2.14 discovery under a saturated CPU), while the
+same 20 robots started on an idle fleet did within seconds.
 """
 from __future__ import annotations
 
@@ -23,12 +24,9 @@ from nmr_sim.studies.usage import UsageSampler
 PLANT = 'diff_drive_sim'
 PLANT_DONE = ']: done: simulated '  # node_main's log line of a Completed plant
 PLANT_EXIT_GRACE_S = 15.0  # after that line, for its own clean exit
-RECORDER = 'recorder'
-RECORDER_READY = 'named topics recorded: graph polling stopped'  # record's line once it has every topic
 SERVER = 'discovery_server'  # the name of the fleet's own servers among its processes
 WAVE_ROBOTS = 20  # 81 processes started together were discovered within seconds
-WAVE_SETTLE_S = 120.0  # longest wait for a wave before the next one starts anyway
-WAVE_GAP_S = 15.0  # between waves of robots without a recorder (nothing tells their discovery)
+WAVE_SETTLE_S = 600.0  # longest wait for a wave before the next one starts anyway
 ROBOT_LINGER_S = 2.0  # after its plant is done, before a robot's other nodes are stopped
 
 
@@ -105,14 +103,7 @@ class Launch:
                 self.signalled.add(proc.pid)
 
     def _settled(self, now: float) -> bool:
-        waited = now - self._wave_at
-        return waited > WAVE_SETTLE_S or all(self._discovered(k, waited) for k in self._current)
-
-    def _discovered(self, k: int, waited: float) -> bool:
-        group = self.groups[k]
-        if self._done_at[k] is not None:
-            return True
-        return RECORDER_READY in group.log(RECORDER) if RECORDER in group.processes else waited > WAVE_GAP_S
+        return now - self._wave_at > WAVE_SETTLE_S or all(self._done_at[k] is not None for k in self._current)
 
     def check_alive(self, servers: Sequence[DiscoveryServer] = ()) -> None:
         """NmrError naming a server or a node that exited early (a plant may exit once done)."""
