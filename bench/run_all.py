@@ -204,7 +204,7 @@ def bench_distributed(t: Table, work: Path, quick: bool):
     with ChunkRunner(workers=2) as runner:
         start_up = time.perf_counter() - started
         # warm-up: every worker imports the simulator (a cluster that is reused has done so)
-        monte_carlo(runs=1000, controllers=law, duration=0.5, runner=runner, chunk_size=500)
+        monte_carlo(runs=1000, controllers=law, duration=0.5, settle_time=0.0, runner=runner, chunk_size=500)
         times = {k: [] for k in ('mc1', 'mc2', 'sw1', 'sw2', 'cpu1', 'cpu2')}
         for _ in range(repeat):
             cpu = time.process_time()
@@ -243,8 +243,9 @@ def bench_tune(t: Table, work: Path, evaluations: int):
             record = tune_run(tune_parser().parse_args(argv))
         records[name] = record
         rate = record['evaluations_per_cpu_s']
-        t.add('tune', f'{name}: {record["evaluations"]} evaluations x 8 draws', rate, 'evaluations/CPU s',
-              (1000 / rate) / 600.0, '1,000 evaluations / 10 min', key=f'tune/{name}')
+        item = f'{name}: {record["evaluations"]} evaluations x {record["settings"]["draws"]} draws'
+        t.add('tune', item, rate, 'evaluations/CPU s', (1000 / rate) / 600.0, '1,000 evaluations / 10 min',
+              key=f'tune/{name}')
         for error in ('odometry', 'truth'):
             default, tuned = (max(record['figures'][k][error]['max']) for k in ('default', 'tuned'))
             t.add('tune', f'  worst max {error} error, default / tuned', f'{1000 * default:.1f}/{1000 * tuned:.1f}',

@@ -3,10 +3,10 @@ the tools meet oversized input with a one-line error and bounded memory."""
 from __future__ import annotations
 
 import random
-import resource
 import shutil
 import signal
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -50,6 +50,23 @@ def test_recorder_signalled_at_a_random_moment_keeps_every_received_message(doma
     assert f'bag closed: {len(numbers)} messages' in log
 
 
+# runs argv[1:], passes its stderr and exit code on, prints its peak RSS (kB): a small launcher's
+# child, so the figure is the tool's own (a child forked from this test process, ~1 GB after the
+# suite's earlier tests, counts the pages it shared before exec; RUSAGE_CHILDREN here, the largest
+# child this process ever had)
+_MEASURED = ('import resource, subprocess, sys\n'
+             'code = subprocess.run(sys.argv[1:], stdin=subprocess.DEVNULL).returncode\n'
+             'print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss)\n'
+             'sys.exit(code)\n')
+
+
+def _run_measured(command, timeout: float = 120.0):
+    """(exit code, stderr, peak RSS MB) of one command."""
+    result = subprocess.run([sys.executable, '-c', _MEASURED, *command], capture_output=True, text=True,
+                            timeout=timeout, stdin=subprocess.DEVNULL)
+    return result.returncode, result.stderr, int(result.stdout.split()[-1]) / 1024
+
+
 def test_oversized_input_fails_fast_with_one_line_error_and_bounded_memory(tmp_path):
     # a 4 GiB sparse bag (no disk used): a real bag's metadata.yaml, its .mcap replaced by zeros
     sample = SAMPLES / 'seed001_mart'
@@ -62,13 +79,11 @@ def test_oversized_input_fails_fast_with_one_line_error_and_bounded_memory(tmp_p
     with open(lone, 'wb') as f:
         f.truncate(4 * 1024 ** 3)
     for tool, target in (('report', bag), ('play', bag), ('recover', lone), ('recover', bag)):
-        before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-        result = subprocess.run([str(executable_path('nmr_msgs_util', tool)), str(target),
-                                 *(('-o', str(tmp_path / f'out_{tool}_{target.name}')) if tool != 'play' else ())],
-                                capture_output=True, text=True, timeout=120, stdin=subprocess.DEVNULL)
-        peak_mb = max(before, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss) / 1024
-        lines = [line for line in result.stderr.splitlines() if line.strip()]
-        assert result.returncode != 0 and 'Traceback' not in result.stderr, (tool, result.stderr[-500:])
+        code, stderr, peak_mb = _run_measured([str(executable_path('nmr_msgs_util', tool)), str(target),
+                                               *(('-o', str(tmp_path / f'out_{tool}_{target.name}'))
+                                                 if tool != 'play' else ())])
+        lines = [line for line in stderr.splitlines() if line.strip()]
+        assert code != 0 and 'Traceback' not in stderr, (tool, stderr[-500:])
         assert len(lines) == 1 and lines[0].startswith('error: '), (tool, lines)
         # a 4 GiB file is never loaded: a process peaks far below its size
         assert peak_mb < 400, (tool, peak_mb)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from nmr_controllers.law_table import batch_names, law_class
+from nmr_controllers.laws.kanayama import KANAYAMA_1990
 from nmr_msgs_util.params_file import read_parameters, write_parameters
 from nmr_sim.plant import params_from_preset
 from nmr_sim.studies import trials
@@ -31,21 +32,22 @@ def cost(problem, gains):
     return candidate_cost(evaluate_chunk(problem, Chunk(gains)), 'max', 'odometry', 'worst')[0]
 
 
-def test_tuning_beats_defaults_that_lose_by_metres():
-    problem = slow_problem()
-    default = cost(problem, {})
+def test_tuning_beats_the_1990_gains_that_lose_by_metres():
+    problem = slow_problem(large_error=None)   # the bare law: its large-error regime keeps them 0.2 m off
+    default = cost(problem, dataclasses.asdict(KANAYAMA_1990))
     result = tune(problem, search_space('kanayama_tracker'), evaluations=45, seed=0)
-    assert default > 1.0                       # metres off the path, not diverged (bound 5 m)
+    assert default >= DIVERGED                 # runs past the 5 m divergence bound on a draw
     assert result.evaluations == 45 and result.history[-1] == result.cost
     assert result.cost < 0.02 and cost(problem, result.gains) < 0.02   # the rounded, written gains too
     assert default / result.cost > 50.0
 
 
-def test_a_seed_repeats_a_run_and_another_seed_does_not():
+def test_a_seed_repeats_a_run_in_any_chunks_and_another_seed_does_not():
     problem = slow_problem(duration=4.0, settle_time=1.0)
     space = search_space('kanayama_tracker')
     first, again, other = (tune(problem, space, evaluations=30, seed=s) for s in (3, 3, 4))
-    assert first.gains == again.gains and first.history == again.history
+    chunked = tune(problem, space, evaluations=30, seed=3, chunk=4)   # 15 candidates as 4 + 4 + 4 + 3
+    assert first.gains == again.gains == chunked.gains and first.history == again.history == chunked.history
     assert first.gains != other.gains
 
 
@@ -76,12 +78,23 @@ class _NanForSecondRobot:
 
 
 def test_a_non_finite_command_is_divergence_and_stops_that_robot_only(monkeypatch):
-    monkeypatch.setattr(trials, 'batch_law', lambda name, n, gains: _NanForSecondRobot())
+    monkeypatch.setattr(trials, 'batch_law', lambda name, n, gains, large_error: _NanForSecondRobot())
     problem = TuningProblem('kanayama_tracker', params_from_preset('ideal', max_substep=0.01), {}, 2,
                             reference='line', duration=2.0, settle_time=0.5, divergence=10.0)
     figures = evaluate_chunk(problem, Chunk({}))   # the plant refuses a NaN command: it never gets one
     assert figures.diverged.tolist() == [[False, True]] and figures.survived[0, 1] == 0.0
     assert np.isfinite(figures.truth['max']).all()
+
+
+def test_odometry_drift_shows_in_the_truth_error_unless_the_law_reads_ground_truth():
+    params = params_from_preset('ideal', slip_left=0.03, odom_track_error=0.03, max_substep=0.01)
+    figures = {feedback: evaluate_chunk(TuningProblem('kanayama_tracker', params, {}, 1, duration=10.0, settle_time=2.0,
+                                                      feedback=feedback), Chunk({}))
+               for feedback in ('odom', 'ground_truth')}
+    drift = figures['odom']
+    assert drift.truth['max'][0, 0] > 10.0 * drift.odometry['max'][0, 0] > 0.0   # tracks its odometry, not the path
+    truth = figures['ground_truth']
+    assert np.array_equal(truth.odometry['max'], truth.truth['max']) and truth.truth['max'][0, 0] < 0.02
 
 
 def test_a_generation_in_chunks_gives_the_figures_of_one_batch():
@@ -90,11 +103,23 @@ def test_a_generation_in_chunks_gives_the_figures_of_one_batch():
                             duration=3.0, settle_time=1.0)
     gains = {'k_x': np.array([1.0, 2.0, 3.0, 4.0]), 'k_z': np.array([4.0, 3.0, 2.0, 1.0])}
     whole = evaluate_chunk(problem, Chunk(gains))
-    halves = join(evaluate_chunk(problem, Chunk({k: v[i:i + 2] for k, v in gains.items()}, i, 4)) for i in (0, 2))
+    halves = join(evaluate_chunk(problem, Chunk({k: v[i:i + 2] for k, v in gains.items()})) for i in (0, 2))
     for name in trials.ERRORS:
         for key in trials.FIGURES:
             assert np.array_equal(whole.error(name)[key], halves.error(name)[key]), (name, key)
     assert whole.odometry['max'].std() > 0.0   # noisy, distinct candidates: the equality means something
+
+
+def test_every_candidate_sees_the_same_noise_on_a_draw():
+    """Common random numbers: equal gains anywhere in a generation give equal figures on the
+    noisy harsh plant (a candidate's place changed its disturbance before), and each draw its own."""
+    params = params_from_preset('harsh', max_substep=0.01)
+    problem = TuningProblem('geometric_tracker', params, {'deadband_linear': np.array([0.05, 0.05])}, 2,
+                            duration=3.0, settle_time=1.0)
+    figures = evaluate_chunk(problem, Chunk({'k_x': np.array([2.0, 3.0, 2.0])}))
+    error = figures.odometry['max']
+    assert np.array_equal(error[0], error[2]) and not np.array_equal(error[0], error[1])
+    assert error[0, 0] != error[0, 1]   # equal draws, different noise rows
 
 
 def test_every_batch_law_has_a_search_box_inside_its_declared_ranges():
@@ -175,3 +200,15 @@ def test_a_bad_plant_or_uncertainty_file_fails_with_one_line(tmp_path, capsys):
     (tmp_path / 'u.json').write_text(json.dumps({'parameters': {'inner_loop': {'value': 0, 'std': 1}}}))
     with pytest.raises(Exception, match='not numeric plant parameters'):
         read_uncertainty(tmp_path / 'u.json')
+
+
+def test_a_tune_on_a_local_dask_cluster_writes_the_gains_of_one_process(tmp_path):
+    plant = _plant_file(tmp_path, {'command_delay': {'value': 0.2, 'std': 0.01}})
+    outputs = {}
+    for label, extra in (('one', []), ('dask', ['--workers', '2'])):
+        outputs[label] = tmp_path / f'{label}.yaml'
+        assert main(['--plant', plant, '--controller', 'kanayama_tracker', '--evaluations', '30',
+                     '-o', str(outputs[label]), '--json', str(tmp_path / f'{label}.json')] + FAST + extra) == 0
+    assert read_parameters(outputs['one']) == read_parameters(outputs['dask'])
+    runs = [json.loads((tmp_path / f'{label}.json').read_text()) for label in ('one', 'dask')]
+    assert runs[0]['history'] == runs[1]['history'] and runs[0]['figures'] == runs[1]['figures']

@@ -10,7 +10,9 @@ The runs are simulated in chunks of robots (``Chunk``, ``run_chunk``), in this
 process or on a dask cluster (``nmr_sim.studies.distributed``): the draws are
 made once for all runs and sliced, and each chunk's plant draws its noise as
 its rows of the whole population, so the figures are the same bit for bit
-however the runs are chunked.
+however the runs are chunked. Each law runs as the controller node runs it, in
+its large-error regime at the default limits (``nmr_controllers.large_error``;
+on these draws it leaves the figures unchanged to the printed digit).
 """
 from __future__ import annotations
 
@@ -20,7 +22,9 @@ from typing import Callable, Dict, Mapping, Optional, Sequence
 
 import numpy as np
 
+from nmr_controllers.large_error import LargeErrorLimits
 from nmr_controllers.law_table import batch_law, batch_names
+from nmr_controllers.laws.kanayama import KANAYAMA_1990
 from nmr_sim.plant import PlantParams, params_from_preset
 from nmr_sim.reference import make_reference
 from nmr_sim.studies.distributed import ChunkRunner, chunk_slices
@@ -40,6 +44,8 @@ INITIAL_ERROR = (0.05, 0.05, 0.05)          # m, m, rad
 PERCENTILES = (5, 50, 95, 99)
 #: every tracker with a batch form (the stabiliser drives to a set-point, not along the path)
 CONTROLLERS = batch_names()
+#: gains used where ``gains`` names none: the laws as the papers compare them (Kanayama's 1990 set)
+PAPER_GAINS: Dict[str, Dict[str, object]] = {'kanayama_tracker': dataclasses.asdict(KANAYAMA_1990)}
 
 
 def draw_perturbations(runs: int, seed: int, perturbations: Mapping[str, tuple] = PERTURBATIONS,
@@ -78,7 +84,7 @@ def run_chunk(chunk: Chunk, progress: Optional[Callable[[int, int], None]] = Non
     n = len(chunk.pose)
     plant = BatchPlant(chunk.params, n, chunk.pose, seed=chunk.seed, population=(chunk.offset, chunk.total),
                        **chunk.draws)
-    law = batch_law(chunk.controller, n, chunk.gains)
+    law = batch_law(chunk.controller, n, chunk.gains, LargeErrorLimits())   # as the node runs it
     s = summarise_batch(law, plant, make_reference(chunk.reference, chunk.reference_params), chunk.duration,
                         chunk.dt, chunk.settle_time, progress=progress)
     return {'max_error_m': s['max_error_m'], 'share_below_1cm': s['share_below_1cm'],
@@ -106,6 +112,7 @@ def monte_carlo(runs: int = 1000, controllers: Sequence[str] = CONTROLLERS,
     its chunks: worker seconds), throughput, percentiles and the per-run values
     (``per_run``: max error and share below 1 cm, run order = draw order);
     ``execution``: where it ran, the chunks (and the CPU seconds of each), the total wall time.
+    ``gains``: law -> gains; a law it does not name runs with ``PAPER_GAINS``, else its defaults.
     """
     if runs < 1:
         raise ValueError('runs must be >= 1')
@@ -118,7 +125,7 @@ def monte_carlo(runs: int = 1000, controllers: Sequence[str] = CONTROLLERS,
     pose = np.column_stack([float(start.x[0]), float(start.y[0]), float(start.yaw[0])]) + offsets
     runner = runner or ChunkRunner()
     slices = chunk_slices(runs, runner.workers, chunk_size)
-    chunks = [Chunk(name, (gains or {}).get(name), reference, reference_params, params, duration, dt, settle_time,
+    chunks = [Chunk(name, {**PAPER_GAINS, **(gains or {})}.get(name), reference, reference_params, params, duration, dt, settle_time,
                     seed, offset, runs, pose[offset:offset + n], {k: v[offset:offset + n] for k, v in draws.items()})
               for name in controllers for offset, n in slices]
     started = time.perf_counter()

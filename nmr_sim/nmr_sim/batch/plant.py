@@ -26,7 +26,9 @@ robots, seeded like the single plant's (``SeedSequence(seed).spawn(2)[0]``)
 and drawn as ``standard_normal((total, 2))`` per substep while any robot has
 noise, of which this plant keeps rows ``offset .. offset + N`` (``population =
 (offset, total)``, default (0, N)): N robots run in chunks draw exactly what one
-batch of all of them would. For N = 1 this is the single plant's stream, so a
+batch of all of them would. ``population = (rows, total)`` gives each robot its
+row (robots may share one: common random numbers, e.g. every gain candidate of a
+tuner on draw d sees the noise of row d). For N = 1 this is the single plant's stream, so a
 single robot agrees with ``DiffDrivePlant`` even with noise; ``measure_pose``
 (the pose sensor of output-feedback laws) draws ``(total, 3)`` from the second
 stream, as the single plant.
@@ -109,20 +111,46 @@ def stack_params(params: Union[PlantParams, Sequence[PlantParams]], n: int | Non
     return out
 
 
-def _command(value, n: int) -> np.ndarray:
-    value = np.asarray(value, dtype=float)
-    return value if value.shape == (n,) else np.broadcast_to(value, (n,))
+def _both(value: np.ndarray) -> np.ndarray:
+    """(N,) per-robot values as (2, N), one row per wheel."""
+    return np.stack((value, value))
 
 
-def _rate_limited(current, target, max_delta, mask, all_on: bool, any_on: bool):
+def _rows(first, second, n: int) -> np.ndarray:
+    """The (2, N) array of rows ``first`` and ``second`` (each (N,) or a scalar): np.stack's result
+    at a fraction of its cost."""
+    out = np.empty((2, n))
+    out[0], out[1] = first, second
+    return out
+
+
+def _rate_limited(current, target, max_delta, mask, all_on: bool, any_on: bool, f):
     """(end value, mid-substep value) of the rate limit, only where ``mask``."""
     if not any_on:
         return target, target
-    end = rate_limit(current, target, max_delta)
+    end = rate_limit(current, target, max_delta, f)
     mid = 0.5 * (current + end)
     if all_on:
         return end, mid
     return np.where(mask, end, target), np.where(mask, mid, target)
+
+
+def _population_rows(population, n: int):
+    """(rows, total) of ``population``: (offset, total) -> rows offset .. offset + n; (index
+    array (n,), total) -> those rows (robots may share one); None -> all n rows of n."""
+    if population is None:
+        return slice(0, n), n
+    first, total = population[0], int(population[1])
+    if np.ndim(first) == 0:
+        offset = int(first)
+        rows = slice(offset, offset + n)
+        valid = offset >= 0 and offset + n <= total
+    else:
+        rows = np.asarray(first, dtype=int)
+        valid = rows.shape == (n,) and bool(np.all((rows >= 0) & (rows < total)))
+    if not valid:
+        raise ValueError(f'population {population!r} does not hold {n} robots')
+    return rows, total
 
 
 class BatchPlant:
@@ -142,10 +170,7 @@ class BatchPlant:
         self.n = n = len(p['wheel_radius'])
         self.max_substep = float(p['max_substep'])
         self.scale_mode = p['wheel_limit_mode'] == 'scale'
-        offset, total = (0, n) if population is None else (int(population[0]), int(population[1]))
-        if offset < 0 or offset + n > total:
-            raise ValueError(f'population (offset, total) = {population!r} does not hold {n} robots')
-        self._rows, self._total = slice(offset, offset + n), total
+        self._rows, self._total = _population_rows(population, n)
         pose = np.zeros((n, 3)) if initial_pose is None else np.array(
             np.broadcast_to(np.asarray(initial_pose, dtype=float), (n, 3)))
         if not np.all(np.isfinite(pose)):
@@ -153,9 +178,12 @@ class BatchPlant:
         pose[:, 2] = (pose[:, 2] + math.pi) % (2.0 * math.pi) - math.pi   # as DiffDrivePlant
         self._initial_pose = pose
         self._seed = int(seed)
-        self._loop = loop_constants(p['inner_loop'], p['wheel_inertia'], p['velocity_time_constant'],
-                                    p['viscous_friction'], p['coulomb_friction'], p['pi_kp'], p['pi_ki'],
-                                    p['max_torque'])
+        # per wheel (2, N), as the wheel state: no (N,) factor broadcast in the substep (-15 % for the
+        # wheel loop at 1,000 robots, +7 % at 10,000)
+        self._loop = loop_constants(p['inner_loop'], *(_both(p[name]) for name in (
+            'wheel_inertia', 'velocity_time_constant', 'viscous_friction', 'coulomb_friction', 'pi_kp', 'pi_ki',
+            'max_torque')))
+        self._f = self._loop.f
         self._ideal = (p['velocity_time_constant'] == 0.0) & (p['inner_loop'] == 'first_order')
         self._all_ideal = bool(self._ideal.all())
         self._any_ideal = bool(self._ideal.any())
@@ -183,9 +211,11 @@ class BatchPlant:
         limited = self._wheel_limit > 0.0
         self._any_wheel_limit = bool(limited.any())
         self._all_wheel_limit = bool(limited.all())
+        self._wheel_bound = _both(np.where(limited, self._wheel_limit, np.inf))   # (2, N), inf: no limit
         maps = body_maps(self._radius, self._track, p['slip_left'], p['slip_right'], p['odom_scale_error'],
                          p['odom_track_error'])
-        self._maps = BodyMaps(*(np.stack(pair) for pair in maps))
+        self._maps = maps   # rows (truth, odometry) of (N,) maps; both rows at once as one row of (2, N) maps
+        self._both_maps = (BodyMaps(*(np.stack(pair) for pair in zip(*maps))),)
 
     def reset(self, seed: int | None = None) -> None:
         if seed is not None:
@@ -218,18 +248,20 @@ class BatchPlant:
         if hit is None:
             n_sub = max(1, math.ceil(dt / self.max_substep - 1e-9))
             h = dt / n_sub
-            n_decay, kick = gauss_markov(h, self.p['wheel_speed_noise'], self.p['wheel_noise_correlation_time'])
+            # per wheel (2, N), as the noise state: a (N,) factor broadcast over a transposed draw costs more
+            n_decay, kick = gauss_markov(h, _both(self.p['wheel_speed_noise']),
+                                         _both(self.p['wheel_noise_correlation_time']))
             hit = (n_sub, h, exp_integrals(self._loop.a, h), n_decay, kick, self._accel_limit * h)
             self._cache[dt] = hit
         return hit
 
     def _setpoints(self, body):
         """Wheel setpoints (2, N) of body velocities (2, N) = (v, omega), with the motor limit."""
-        sp = np.stack(wheel_setpoints(body[0], body[1], self._radius, self._track))
-        if not self._any_wheel_limit:
-            return sp
+        sp = _rows(*wheel_setpoints(body[0], body[1], self._radius, self._track), self.n)
+        if not self._any_wheel_limit or (abs(sp) <= self._wheel_bound).all():
+            return sp   # every wheel within its limit: limit_wheel_speeds would return it unchanged
         with np.errstate(divide='ignore', invalid='ignore'):   # robots without a limit (0) are kept below
-            limited = np.stack(limit_wheel_speeds(sp[0], sp[1], self._wheel_limit, self.scale_mode))
+            limited = _rows(*limit_wheel_speeds(sp[0], sp[1], self._wheel_limit, self.scale_mode, self._f), self.n)
         return limited if self._all_wheel_limit else np.where(self._wheel_limit > 0.0, limited, sp)
 
     def _advance_poses(self, mean, h):
@@ -238,8 +270,9 @@ class BatchPlant:
         if self._since_anchor >= REANCHOR:
             self._reanchor()
         self._since_anchor += 1
-        v, omega = wheels_to_body(l, r, self._maps, slice(None))
-        self._position, self._heading, self._yaw = advance_arc(self._position, self._heading, self._yaw, v, omega, h)
+        v, omega = wheels_to_body(l, r, self._both_maps, 0)
+        self._position, self._heading, self._yaw = advance_arc(self._position, self._heading, self._yaw, v, omega, h,
+                                                               self._f)
 
     # pose views (N,)
     x = property(lambda self: self._position.real[0])
@@ -271,6 +304,12 @@ class BatchPlant:
         return Odometry(odom.real.copy(), odom.imag.copy(), self._yaw[1].copy(), heading.real.copy(),
                         heading.imag.copy(), self._body(False)[1])
 
+    def ground_truth(self) -> Odometry:
+        """``odometry()`` of the true motion (external localisation: no calibration error, no delay)."""
+        truth, heading = self._position[0], self._heading[0]
+        return Odometry(truth.real.copy(), truth.imag.copy(), self._yaw[0].copy(), heading.real.copy(),
+                        heading.imag.copy(), self._body(True)[1])
+
     def measure_pose(self) -> Pose:
         """A pose sensor, as ``DiffDrivePlant.measure_pose``: true pose + N(0, pose_noise_position)
         on x, y and N(0, pose_noise_yaw) on yaw (wrapped), drawn as ``standard_normal((total, 3))``
@@ -290,10 +329,10 @@ class BatchPlant:
         dt = float(dt)
         if not math.isfinite(dt) or dt <= 0.0:
             raise ValueError(f'dt must be finite and > 0, got {dt!r}')
-        command = np.stack((_command(v_cmd, self.n), _command(omega_cmd, self.n)))
+        command = _rows(v_cmd, omega_cmd, self.n)
         if not math.isfinite(command.sum()):
             raise ValueError('non-finite velocity command')
-        target = deadband(command, self._deadband_width) if self._any_deadband else command
+        target = deadband(command, self._deadband_width, self._f) if self._any_deadband else command
         constants = self._constants(dt)
         self._substep = h = constants[1]
         steady = True   # the (delayed) target is the same over the whole step, for every robot
@@ -338,7 +377,7 @@ class BatchPlant:
             if not steady:
                 target = self._commands.at(start + (k + 0.5) * h)
             end, mid = _rate_limited(self._set, target, max_delta, self._rate_limited,
-                                     self._all_rate_limited, self._any_rate_limited)
+                                     self._all_rate_limited, self._any_rate_limited, self._f)
             self._set = end
             sp = self._setpoints(mid)
             if self._all_ideal:
@@ -378,3 +417,11 @@ class BatchPlant:
     odom_x = property(lambda self: self._odometry_now()[0])
     odom_y = property(lambda self: self._odometry_now()[1])
     odom_yaw = property(lambda self: self._odometry_now()[2])
+
+    def odometry_twist(self):
+        """(odom_v m/s, odom_omega rad/s), each (N,): the odometry's velocities, as they were
+        ``odom_delay`` ago (one read, for a caller that needs both every step)."""
+        if self._odometry is None:
+            return self._body(False)
+        m = self._odometry_now()
+        return m[6], m[5]

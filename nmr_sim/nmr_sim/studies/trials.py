@@ -3,10 +3,10 @@
 ``evaluate_chunk(problem, chunk)`` runs the chunk's C candidates on all D
 plant draws of ``problem`` as ONE ``BatchPlant`` of C x D robots (robot
 ``c * D + d`` is candidate c on draw d) and returns per-pair figures of
-shape (C, D). A chunk is candidates ``first .. first + C`` of a generation
-of ``total``: its robots draw the plant noise of those rows of the
-generation's population (``BatchPlant(population=...)``), so a generation
-cut into chunks gives exactly the figures of one batch. It is a function of
+shape (C, D). A chunk is any C candidates of a generation; every candidate on draw d sees the plant noise of row d
+(common random numbers, ``BatchPlant(population=...)``): candidates are
+compared on the same disturbance, ``compare`` shows what the search saw,
+and a generation cut into chunks gives exactly the figures of one batch. It is a function of
 the chunk alone (the problem is plain, picklable data), so chunks can run
 anywhere (a process pool, dask) and be joined with ``join``.
 
@@ -14,7 +14,7 @@ Figures, after ``settle_time`` (s), for both errors:
 
 | error | what | as |
 |---|---|---|
-| odometry | the law's own measurement against the reference (odometry; the pose sensor for a law with ``measurement == 'pose'``) | the controller node's ``tracking_error`` |
+| odometry | the law's own measurement against the reference: its feedback (``feedback``: odometry, or the ground truth of an external localisation), the pose sensor for a law with ``measurement == 'pose'`` | the controller node's ``tracking_error`` |
 | truth | ground truth against the reference | ``summarise_batch`` |
 
 each |p - p_ref| (m) at the steps the law computes: ``max`` (m), ``rms``
@@ -36,6 +36,7 @@ from typing import Callable, Dict, Mapping, NamedTuple, Optional
 
 import numpy as np
 
+from nmr_controllers.large_error import LargeErrorLimits
 from nmr_controllers.law_table import batch_law
 from nmr_sim.batch import BatchPlant, summarise_batch
 from nmr_sim.plant import PlantParams
@@ -66,6 +67,9 @@ class TuningProblem:
     threshold: float = 0.01
     divergence: float = 1.0
     seed: int = 0
+    feedback: str = 'odom'   # what a state-feedback law reads: 'odom' or 'ground_truth'
+    #: the regime the controller node runs the law in (its defaults); None: the bare law
+    large_error: Optional[LargeErrorLimits] = LargeErrorLimits()
 
 
 class ChunkFigures(NamedTuple):
@@ -138,11 +142,9 @@ class _Trial:
 
 
 class Chunk(NamedTuple):
-    """Candidates ``first .. first + C`` of a generation of ``total``: gain name -> scalar or (C,)."""
+    """C candidates of a generation (any of its slices): gain name -> scalar or (C,)."""
 
     gains: Mapping[str, object]
-    first: int = 0
-    total: int = 0    # 0: the chunk is the whole generation
 
     @property
     def size(self) -> int:
@@ -168,11 +170,14 @@ def evaluate_chunk(problem: TuningProblem, chunk: Chunk,
     start = reference.sample(np.zeros(1))
     pose = (float(start.x[0]), float(start.y[0]), float(start.yaw[0]))
     overrides = {name: np.tile(np.asarray(values, dtype=float), c) for name, values in problem.draws.items()}
-    population = (chunk.first * d, (chunk.total or c) * d)
+    # common random numbers: candidate c on draw d sees the noise of row d, whatever c, its chunk or
+    # its place in the generation, so candidates are compared on the same disturbance
+    population = (np.tile(np.arange(d), c), d)
     plant = BatchPlant(problem.params, c * d, pose, seed=problem.seed, population=population, **overrides)
-    trial = _Trial(batch_law(problem.law, c * d, per_robot), plant, problem)
+    trial = _Trial(batch_law(problem.law, c * d, per_robot, problem.large_error), plant, problem)
     # summarise_batch drives the loop; the trial's meters count the steps the law computes
-    summarise_batch(trial, plant, reference, problem.duration, problem.dt, progress=progress)
+    summarise_batch(trial, plant, reference, problem.duration, problem.dt, progress=progress,
+                    feedback=problem.feedback)
     survived = np.where(trial.diverged, trial.survived_steps / max(trial.steps, 1), 1.0)
     return ChunkFigures(*(trial.meters[name].figures((c, d)) for name in ERRORS), survived.reshape(c, d))
 

@@ -17,16 +17,18 @@ the --objective of the --error after --settle-time:
   rms         RMS |p - p_ref| (m)
   time-below  fraction of the time with |p - p_ref| < --threshold (maximised)
 
-  --error odometry: what the controller measures (its tracking_error: odometry,
-  or the pose sensor for a pose-feedback law); truth: ground truth.
+  --error odometry: what the controller measures (its tracking_error: its --feedback,
+  odometry or ground truth, or the pose sensor for a pose-feedback law); truth: ground truth.
 
 Stability is a constraint: a candidate whose measured error passes --divergence
 (m) or whose command is not finite on ANY draw loses against every other.
 Search: differential evolution (scipy) over the law's default search box (log scale
 for rates), --gain NAME=LOW:HIGH[:log|:lin] adds or narrows a gain, --fix NAME=VALUE
 holds one; the defaults are a member of the first generation; --seed makes a run
-repeatable. Writes -o FILE (every gain of the law, for the controller node's
---params-file) and prints default vs tuned figures (nominal / median / worst draw).
+repeatable. --workers N / --scheduler ADDRESS spread each generation's chunks over
+dask workers, with the same results. Writes -o FILE (every gain of the law, for the
+controller node's --params-file) and prints default vs tuned figures (nominal / median /
+worst draw).
 """
 from __future__ import annotations
 
@@ -44,15 +46,34 @@ from nmr_msgs_util.params_file import write_parameters
 from nmr_sim.plant import PRESETS
 from nmr_sim.reference import make_reference
 from nmr_sim.studies.cli import OneLineErrorParser, key_values, progress_bar
+from nmr_sim.studies.distributed import ChunkRunner
 from nmr_sim.studies.plant_draws import default_spread, draw_plants, load_plant, read_uncertainty, sibling_uncertainty
-from nmr_sim.studies.search_space import parse_box, parse_fix, search_space
+from nmr_sim.studies.search_space import BOXES, law_defaults, parse_box, parse_fix, search_space
 from nmr_sim.studies.trials import ERRORS, TuningProblem
 from nmr_sim.studies.tuning import OBJECTIVES, check_rule, compare, tune
 from nmr_sim.studies.tune_report import comparison_table, figures_json, gains_comment
 
 
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """The description as written; every option that has a default says it."""
+
+    def _get_help_string(self, action):
+        if action.default is None or action.default is False or action.default == [] \
+                or action.default is argparse.SUPPRESS:
+            return action.help
+        return f'{action.help} (default: %(default)s)'
+
+
+def _boxes() -> str:
+    lines = ['default search boxes (LOW:HIGH, scale):']
+    for law, box in BOXES.items():
+        lines.append(f'  {law}: ' + ', '.join(f'{name} {low:g}:{high:g} {scale}' for name, (low, high, scale)
+                                               in box.items()))
+    return '\n'.join(lines)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = OneLineErrorParser(prog='tune', description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = OneLineErrorParser(prog='tune', description=__doc__, epilog=_boxes(), formatter_class=_Formatter)
     plant = parser.add_mutually_exclusive_group(required=True)
     plant.add_argument('--plant', metavar='FILE', help='plant parameters file (preset + PlantParams fields)')
     plant.add_argument('--preset', choices=sorted(PRESETS), help='a plant preset instead of a file')
@@ -61,13 +82,15 @@ def build_parser() -> argparse.ArgumentParser:
     add('--spread', type=float, default=0.1, help='relative std of the inner-loop fields without an uncertainty file')
     add('--draws', type=int, default=8, help='plant draws per candidate (draw 0: the nominal plant)')
     add('--controller', required=True, help=f'law with a batch form: {", ".join(batch_names())}')
-    add('--trajectory', default='mart', help='reference name (default: the MART figure path)')
+    add('--trajectory', default='mart', help='reference name (mart: the MART figure path)')
     add('--reference-param', action='append', default=[], metavar='KEY=VALUE', help='reference parameter (repeatable)')
     add('--duration', type=float, default=0.0, help='simulated seconds (0: the path duration, else 30)')
     add('--dt', type=float, default=0.01, help='control period [s]')
     add('--max-substep', type=float, default=0.0, help="plant substep [s] (0: the plant's own)")
     add('--objective', choices=OBJECTIVES, default='max', help='figure to minimise (time-below: to maximise)')
     add('--error', choices=ERRORS, default='odometry', help='error the objective measures')
+    add('--feedback', choices=('odom', 'ground_truth'), default='odom',
+        help="what a state-feedback law reads: odometry, or ground truth (external localisation)")
     add('--robust', default='worst', help='statistic over the draws: worst, mean or pNN (e.g. p90, p50)')
     add('--settle-time', type=float, default=5.0, help='figures count after this time [s]')
     add('--threshold', type=float, default=0.01, help='error bound of time-below [m]')
@@ -77,6 +100,11 @@ def build_parser() -> argparse.ArgumentParser:
     add('--evaluations', type=int, default=1000, help='candidate evaluations (each on every draw)')
     add('--population', type=int, default=0, help='candidates per generation (0: about sqrt(evaluations))')
     add('--seed', type=int, default=0, help='seed of the search, the draws and the plant noise')
+    add('--workers', type=int, default=0, metavar='N',
+        help='evaluate each generation on a local dask cluster of N worker processes (0: this process)')
+    add('--scheduler', metavar='ADDRESS', help='... on the dask cluster at ADDRESS (tcp://HOST:8786)')
+    add('--chunk-candidates', type=int, default=0, metavar='C',
+        help='candidates per chunk (0: one chunk per worker); results do not depend on it')
     add('-o', '--out', required=True, metavar='FILE', help='gains parameters file to write')
     add('--json', metavar='FILE', help='also write the run (settings, gains, figures per draw) as JSON')
     add('--quiet', action='store_true', help='no progress bar')
@@ -92,8 +120,8 @@ def _check_numbers(opts) -> None:
                         '--settle-time': opts.settle_time, '--spread': opts.spread}.items():
         if not (math.isfinite(value) and value >= 0):
             raise NmrError(f'{name} must be >= 0, got {value}')
-    if opts.draws < 1 or opts.evaluations < 1 or opts.population < 0:
-        raise NmrError('--draws and --evaluations must be >= 1, --population >= 0')
+    if opts.draws < 1 or opts.evaluations < 1 or opts.population < 0 or opts.chunk_candidates < 0:
+        raise NmrError('--draws and --evaluations must be >= 1, --population and --chunk-candidates >= 0')
 
 
 def _reference(opts):
@@ -132,7 +160,8 @@ def build_problem(opts):
     space = search_space(opts.controller, [parse_box(text, opts.controller) for text in opts.gain],
                          dict(parse_fix(text) for text in opts.fix))
     problem = TuningProblem(opts.controller, params, draws, opts.draws, opts.trajectory, reference_params,
-                            duration, opts.dt, opts.settle_time, opts.threshold, opts.divergence, opts.seed)
+                            duration, opts.dt, opts.settle_time, opts.threshold, opts.divergence, opts.seed,
+                            opts.feedback)
     return problem, space, note
 
 
@@ -151,16 +180,20 @@ def _bar(label: str, enabled: bool):
 def run(opts) -> Dict[str, object]:
     """Tune, compare default vs tuned, write the gains file (and JSON); the run as a dict."""
     problem, space, note = build_problem(opts)
-    result = tune(problem, space, opts.objective, opts.error, opts.robust, opts.evaluations, opts.population,
-                  opts.seed, progress=_bar(f'tune {opts.controller}', not opts.quiet))
-    figures = compare(problem, {'default': space.defaults(), 'tuned': result.gains})
+    with ChunkRunner(opts.workers, opts.scheduler) as runner:
+        result = tune(problem, space, opts.objective, opts.error, opts.robust, opts.evaluations, opts.population,
+                      opts.seed, opts.chunk_candidates, runner, _bar(f'tune {opts.controller}', not opts.quiet))
+        figures = compare(problem, {'default': law_defaults(opts.controller), 'tuned': result.gains}, runner)
+        where = runner.describe()
     source = opts.plant or f'preset {opts.preset}'
     settings = {'controller': opts.controller, 'plant': source, 'draws': opts.draws, 'draw_note': note,
-                'trajectory': opts.trajectory, 'duration_s': problem.duration, 'objective': opts.objective,
+                'feedback': opts.feedback, 'ran_on': where, 'trajectory': opts.trajectory,
+                'duration_s': problem.duration, 'objective': opts.objective,
                 'error': opts.error, 'robust': opts.robust, 'settle_time_s': opts.settle_time,
                 'threshold_m': opts.threshold, 'divergence_m': opts.divergence, 'seed': opts.seed,
-                'searched': {d.name: [d.low, d.high, d.scale] for d in space.dimensions}}
-    run_record = {'settings': settings, 'default_gains': space.defaults(), 'tuned_gains': result.gains,
+                'searched': {d.name: [d.low, d.high, d.scale] for d in space.dimensions},
+                'fixed': dict(space.fixed)}
+    run_record = {'settings': settings, 'default_gains': law_defaults(opts.controller), 'tuned_gains': result.gains,
                   'cost': result.cost, 'evaluations': result.evaluations, 'population': result.population,
                   'history': result.history, 'wall_s': result.wall_s, 'cpu_s': result.cpu_s,
                   'evaluations_per_cpu_s': result.evaluations / max(result.cpu_s, 1e-9),
