@@ -387,7 +387,9 @@ def bench_fleet(t: Table, work: Path, sizes, duration: float, base=None, discove
                'aggregate_steps_per_s': agg, 'cpu_ms_per_step': result['cpu_ms_per_step'],
                'cpu_bound_steps_per_s': cpu_bound, 'per_robot_mean': result['per_robot_steps_per_s_mean'],
                'per_robot_min': result['per_robot_steps_per_s_min'], 'wall_s': result['wall_s'],
-               'cross_talk': problems, 'plants_stopped_after_done': result['plants_stopped_after_done'],
+               'first_step_after_s': result['first_step_after_s'],
+               'wave_first_step_spread_s': result['wave_first_step_spread_s'], 'cross_talk': problems,
+               'plants_stopped_after_done': result['plants_stopped_after_done'],
                **{k: result[k] for k in ('cpu_s_by_process', 'peak_pss_mb', 'min_mem_available_mb',
                                          'host_busy_cores', 'udp', 'load_average_start', 'load_average_end')}}
         scaling.append(row)
@@ -402,6 +404,9 @@ def bench_fleet(t: Table, work: Path, sizes, duration: float, base=None, discove
         stopped = len(result['plants_stopped_after_done'])
         t.add('fleet', f'N = {n:>2}, cross-talk / wall incl. start-up / hung plants',
               f'{"none" if not problems else len(problems)} / {result["wall_s"]:.0f} s / {stopped}', '')
+        t.add('fleet', f'N = {n:>2}, first step after / first to last robot stepping per wave',
+              f'{result["first_step_after_s"]:.0f} s / '
+              + ', '.join(f'{s:.1f}' for s in result['wave_first_step_spread_s']) + ' s', '')
         t.add('fleet', f'N = {n:>2}, peak PSS / UDP datagrams / load avg',
               f'{result["peak_pss_mb"]:.0f} MB / {result["udp"]["OutDatagrams"] / 1e3:.0f} k / '
               f'{result["load_average_start"][0]:.1f}', '')

@@ -152,6 +152,13 @@ def test_robots_start_in_waves_and_stop_once_done(monkeypatch):
     assert all(g.processes for g in groups) and launch.waves == 3
 
 
+def test_start_up_is_timed_from_the_start_and_spread_per_wave():
+    robots = [{'rate': {'first_s': t}} for t in (103.0, 101.0, 104.5, 150.0, 158.0)]
+    timing = fleet._start_up(robots, wave=2, started_wall=100.0)
+    assert timing['first_step_after_s'] == 1.0
+    assert timing['wave_first_step_spread_s'] == [2.0, 45.5, 0.0]
+
+
 def test_only_graph_introspecting_nodes_are_super_clients(tmp_path):
     lockstep = robot_scenario(Scenario(lockstep=True, duration=1.0), 1, bag_dir=tmp_path)
     real_time = robot_scenario(Scenario(lockstep=False, duration=1.0), 1, bag_dir=tmp_path)

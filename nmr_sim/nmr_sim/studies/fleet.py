@@ -213,6 +213,15 @@ def _aggregate_rates(robots: List[Dict[str, object]], usage: UsageSampler) -> Di
     }
 
 
+def _start_up(robots: List[Dict[str, object]], wave: int, started_wall: float) -> Dict[str, object]:
+    """Seconds from the fleet's start to the first robot's first step, and per wave from its
+    first robot's first step to its last robot's first step: discovery within the wave."""
+    firsts = [r['rate']['first_s'] for r in robots]
+    waves = [firsts[i:i + wave] for i in range(0, len(firsts), wave)]
+    return {'first_step_after_s': min(firsts) - started_wall,
+            'wave_first_step_spread_s': [max(w) - min(w) for w in waves]}
+
+
 def _cpu_by_process(usage: UsageSampler, robots: Sequence[int]) -> tuple:
     """(CPU seconds per robot and process, CPU seconds per process name over the fleet)."""
     per_robot: List[Dict[str, float]] = [{} for _ in robots]
@@ -253,7 +262,7 @@ def run_fleet(n: int, base: Scenario, domain_id: int, work_dir: Path, timeout: f
     base = _fleet_base(base, n)
     robots = range(first, first + n)
     scenarios = [robot_scenario(base, k, spacing, work_dir / 'bags' if record else None) for k in robots]
-    started = time.monotonic()
+    started, started_wall = time.monotonic(), time.time()
     with ExitStack() as stack:
         partitions, own_servers = _discovery(stack, discovery, work_dir, robots, robots_per_server)
         env = _fleet_environment(n, partitions)
@@ -282,7 +291,7 @@ def run_fleet(n: int, base: Scenario, domain_id: int, work_dir: Path, timeout: f
                    for i, (k, s) in enumerate(zip(robots, scenarios))],
         'plants_stopped_after_done': hung_in_shutdown}
     if record:
-        result.update(_aggregate_rates(result['robots'], usage))
+        result.update({**_aggregate_rates(result['robots'], usage), **_start_up(result['robots'], wave, started_wall)})
     return result
 
 
@@ -349,9 +358,12 @@ def _report(result: Dict[str, object], problems: List[str]) -> str:
     found = result['discovery']
     how = (f'{found["servers"] or "external"} discovery server(s), {found["robots_per_server"]} robots each'
            if found['ROS_DISCOVERY_SERVER'] else 'simple discovery')
+    spreads = ', '.join(f'{s:.1f}' for s in result['wave_first_step_spread_s'])
     lines = [f'fleet: {result["robots_n"]} robots ({result["processes"]} processes, {how}), wall '
-             f'{result["wall_s"]:.1f} s, per robot {result["per_robot_steps_per_s_mean"]:.0f} steps/s, '
-             f'all robots {result["aggregate_steps_per_s"]:.0f} steps/s', *usage_lines(result),
+             f'{result["wall_s"]:.1f} s, per robot {result["per_robot_steps_per_s_mean"]:.0f} steps/s '
+             f'(min {result["per_robot_steps_per_s_min"]:.0f}), all robots {result["aggregate_steps_per_s"]:.0f} steps/s',
+             f'start-up: first step {result["first_step_after_s"]:.1f} s after the start; first to last robot '
+             f'stepping in each of {result["waves"]} wave(s): {spreads} s', *usage_lines(result),
              'cross-talk: ' + ('none' if not problems else '; '.join(problems))]
     if found['ROS_DISCOVERY_SERVER']:
         lines.append(f'the whole fleet\'s graph (while it runs): ROS_DISCOVERY_SERVER="{found["ROS_DISCOVERY_SERVER"]}" '
