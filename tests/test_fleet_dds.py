@@ -234,7 +234,7 @@ def test_eleven_robots_past_the_32_participant_discovery_limit(domain_id, tmp_pa
     assert 4 * n - 32 > n
     base = Scenario(controller='geometric_tracker', trajectory='circle', preset='paper_deadband',
                     lockstep=True, duration=duration)
-    result = run_fleet(n, base, domain_id, tmp_path, timeout=240.0, discovery=SIMPLE)
+    result = run_fleet(n, base, domain_id, tmp_path, timeout=240.0, discovery=SIMPLE, wave=n)  # all 44 at once
     assert result['discovery']['ROS_DISCOVERY_SERVER'] is None
     assert cross_talk_problems(result) == []
     expected = round(duration * 100) + 1

@@ -25,7 +25,10 @@ PLANT = 'diff_drive_sim'
 PLANT_DONE = ']: done: simulated '  # node_main's log line of a Completed plant
 PLANT_EXIT_GRACE_S = 15.0  # after that line, for its own clean exit
 SERVER = 'discovery_server'  # the name of the fleet's own servers among its processes
-WAVE_ROBOTS = 20  # 81 processes started together were discovered within seconds
+# 41 processes (one discovery server's share) alive at a time: 20 robots in 2 waves of 10 took
+# 72 s wall and 130 CPU s here, in 1 wave of 20 (81 processes, discovered within seconds too) 100 s
+# and 178 CPU s (start-up and stepping of 80 processes contending for 2 cores)
+WAVE_ROBOTS = 10
 WAVE_SETTLE_S = 600.0  # longest wait for a wave before the next one starts anyway
 ROBOT_LINGER_S = 2.0  # after its plant is done, before a robot's other nodes are stopped
 
