@@ -1,5 +1,6 @@
 """Several namespaced robots in one ROS domain, each with its own lockstep clock, found
 through the fleet's own Fast DDS discovery server (or simple discovery)."""
+import itertools
 import time
 
 import pytest
@@ -13,8 +14,8 @@ from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 
 from nmr_msgs_util.errors import NmrError
-from nmr_sim.studies import fleet
-from nmr_sim.studies.discovery_server import DiscoveryServer, parse_server_list
+from nmr_sim.studies import fleet, fleet_launch
+from nmr_sim.studies.discovery_server import DiscoveryServer, Partitions, parse_server_list
 from nmr_sim.studies.fleet import OWN_SERVER, SIMPLE, cross_talk_problems, robot_nodes, robot_scenario, run_fleet
 from nmr_sim.studies.process_runner import NodeSpec, ProcessGroup
 from nmr_sim.studies.scenario import Scenario
@@ -60,6 +61,16 @@ def test_fleet_nodes_remap_clock_per_robot():
         assert ('/clock', '/robot2/clock') in spec.remappings
 
 
+def test_partitions_put_groups_of_robots_on_one_server_each():
+    servers = (('10.0.0.1', 11811), None, ('10.0.0.2', 11811))  # ids 0 and 2
+    parts = Partitions(servers, robots_per_server=2)
+    assert [parts.server_id(k) for k in range(1, 8)] == [0, 0, 2, 2, 0, 0, 2]  # round robin
+    assert parts.clients(3) == ';;10.0.0.2:11811' and parts.clients(1) == '10.0.0.1:11811'
+    assert parts.monitor == '10.0.0.1:11811;;10.0.0.2:11811'
+    # a run of robots 11.. on its own servers numbers its groups from its first robot
+    assert Partitions(servers[:1] * 2, 3, first=11).server_id(14) == 1
+
+
 def test_discovery_server_lists_parse_as_ros_discovery_server():
     assert parse_server_list('127.0.0.1:7400') == [('127.0.0.1', 7400)]
     # the position is the server id; an empty entry skips an id; the port defaults to 11811
@@ -88,33 +99,64 @@ def test_process_group_carries_exactly_the_given_discovery_server(monkeypatch, t
     assert client.env['ROS_DOMAIN_ID'] == '42' and client.env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'SUBNET'
 
 
+class FakeProcess:
+    pids = itertools.count(1000)
+
+    def __init__(self):
+        self.pid, self.returncode = next(self.pids), None
+
+    def poll(self):
+        return self.returncode
+
+
 class FakeGroup:
-    """What Waves uses of a ProcessGroup: start, processes, log."""
+    """What Launch uses of a ProcessGroup: start, processes, log."""
 
     def __init__(self):
         self.processes, self.logs = {}, {}
 
     def start(self, spec):
-        self.processes[spec.name] = spec
+        self.processes[spec.name] = FakeProcess()
 
     def log(self, name):
         return self.logs.get(name, '')
 
 
-def test_waves_start_the_next_robots_once_the_last_ones_are_discovered(monkeypatch):
+def test_robots_start_in_waves_and_stop_once_done(monkeypatch):
+    # a wave starts once every robot of the last one is done; a robot stops once its plant is
+    signalled = []
+    monkeypatch.setattr(fleet_launch, 'signal_group', lambda proc, sig: signalled.append(proc))
     groups = [FakeGroup() for _ in range(5)]
     specs = [[NodeSpec('nmr_msgs_util', 'record', 'recorder'), NodeSpec('nmr_sim', 'diff_drive_sim', fleet.PLANT)]] * 5
-    waves = fleet.Waves(groups, specs, size=2)
-    waves.poll(0.0)
-    assert [bool(g.processes) for g in groups] == [True, True, False, False, False] and waves.started == 1
-    groups[0].logs['recorder'] = fleet.RECORDER_READY
-    waves.poll(1.0)
-    assert not groups[2].processes  # robot 2 is not discovered yet
-    groups[1].logs[fleet.PLANT] = fleet.PLANT_DONE  # done counts as discovered
-    waves.poll(2.0)
-    assert [bool(g.processes) for g in groups] == [True, True, True, True, False] and waves.started == 2
-    waves.poll(2.0 + fleet.WAVE_SETTLE_S + 0.1)  # the last wave starts at the latest after this
-    assert all(g.processes for g in groups) and waves.started == 3
+    launch = fleet_launch.Launch(groups, specs, range(1, 6), wave=2)
+    launch.poll(0.0)
+    assert [bool(g.processes) for g in groups] == [True, True, False, False, False] and launch.waves == 1
+    groups[1].logs[fleet.PLANT] = fleet_launch.PLANT_DONE
+    launch.poll(1.0)
+    assert not groups[2].processes  # robot 1 is not done yet
+    # robot 2's plant is done: its other nodes are stopped a moment later, not at the fleet's end
+    launch.poll(1.0 + fleet_launch.ROBOT_LINGER_S + 0.1)
+    assert signalled == [groups[1].processes['recorder']] and not launch.done[1]
+    groups[1].processes[fleet.PLANT].returncode = 0  # the plant has exited
+    launch.poll(5.0)
+    assert launch.done == [False, True, False, False, False] and launch.waves == 1
+    # a plant that exits at once after its done line: its robot is stopped all the same, and
+    # with every robot of the wave done the next wave starts
+    groups[0].logs[fleet.PLANT] = fleet_launch.PLANT_DONE
+    groups[0].processes[fleet.PLANT].returncode = 0
+    launch.poll(6.0)
+    assert [bool(g.processes) for g in groups] == [True, True, True, True, False] and launch.waves == 2
+    launch.poll(6.0 + fleet_launch.ROBOT_LINGER_S + 0.1)
+    assert launch.done[0] and signalled[-1] is groups[0].processes['recorder']
+    launch.poll(6.0 + fleet_launch.WAVE_SETTLE_S + 0.1)  # the last wave starts at the latest after this
+    assert all(g.processes for g in groups) and launch.waves == 3
+
+
+def test_start_up_is_timed_from_the_start_and_spread_per_wave():
+    robots = [{'rate': {'first_s': t}} for t in (103.0, 101.0, 104.5, 150.0, 158.0)]
+    timing = fleet._start_up(robots, wave=2, started_wall=100.0)
+    assert timing['first_step_after_s'] == 1.0
+    assert timing['wave_first_step_spread_s'] == [2.0, 45.5, 0.0]
 
 
 def test_only_graph_introspecting_nodes_are_super_clients(tmp_path):
@@ -155,13 +197,18 @@ def test_a_simple_participant_sees_nothing_of_the_servers_clients(domain_id, tmp
 def test_three_lockstep_robots_through_the_fleets_discovery_server(domain_id, tmp_path):
     base = Scenario(controller='geometric_tracker', trajectory='circle', preset='paper_deadband',
                     lockstep=True, duration=6.0)
-    # in two waves (robots 1-2, then 3 once their recorders have every topic)
-    result = run_fleet(3, base, domain_id, tmp_path, timeout=150.0, discovery=OWN_SERVER, wave=2)
-    assert result['discovery']['mode'] == 'server' and result['processes'] == 13 and result['waves'] == 2
-    assert result['discovery']['ROS_DISCOVERY_SERVER'].startswith('127.0.0.1:')
-    # the server was started, then stopped cleanly with the robots
-    server_log = (tmp_path / 'logs' / 'discovery_server.log').read_text()
-    assert 'Server is running' in server_log and 'Server shut down' in server_log
+    # two discovery partitions: robots 1 and 2 clients of server 0, robot 3 of server 1
+    result = run_fleet(3, base, domain_id, tmp_path, timeout=150.0, discovery=OWN_SERVER, robots_per_server=2)
+    found = result['discovery']
+    assert found['mode'] == 'server' and found['servers'] == 2 and result['processes'] == 14
+    first, second = found['ROS_DISCOVERY_SERVER'].split(';')
+    assert first.startswith('127.0.0.1:') and second.startswith('127.0.0.1:')
+    assert [r['ROS_DISCOVERY_SERVER'] for r in result['robots']] == [first, first, ';' + second]
+    assert result['waves'] == 1
+    # each server was started, then stopped cleanly with the robots
+    for j in (0, 1):
+        server_log = (tmp_path / 'logs' / f'discovery_server{j}.log').read_text()
+        assert f'Server ID:          {j}' in server_log and 'Server shut down' in server_log
     # a recorder, a super client that sees the whole fleet, stops listing the graph once it
     # records every topic it was given (listing costs ~ the graph's size, 10 times a second)
     for k in (1, 2, 3):
@@ -187,7 +234,7 @@ def test_eleven_robots_past_the_32_participant_discovery_limit(domain_id, tmp_pa
     assert 4 * n - 32 > n
     base = Scenario(controller='geometric_tracker', trajectory='circle', preset='paper_deadband',
                     lockstep=True, duration=duration)
-    result = run_fleet(n, base, domain_id, tmp_path, timeout=240.0, discovery=SIMPLE)
+    result = run_fleet(n, base, domain_id, tmp_path, timeout=240.0, discovery=SIMPLE, wave=n)  # all 44 at once
     assert result['discovery']['ROS_DISCOVERY_SERVER'] is None
     assert cross_talk_problems(result) == []
     expected = round(duration * 100) + 1

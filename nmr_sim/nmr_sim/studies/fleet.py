@@ -30,7 +30,6 @@ import argparse
 import dataclasses
 import json
 import os
-import signal
 import sys
 import time
 from contextlib import ExitStack
@@ -45,25 +44,20 @@ from nmr_msgs_util.errors import NmrError
 from nmr_msgs_util.metrics import tracking_metrics
 from nmr_msgs_util.series import load_run
 from nmr_sim.studies.cli import OneLineErrorParser
-from nmr_sim.studies.discovery_server import DiscoveryServer, parse_server_list, profiles_file
+from nmr_sim.studies.discovery_server import DiscoveryServer, Partitions, parse_server_list, profiles_file
+from nmr_sim.studies.fleet_launch import PLANT, SERVER, WAVE_ROBOTS, Launch, plant_done, run_until_done, stop_all_at_once
 from nmr_sim.studies.process_runner import NodeSpec, ProcessGroup, allocate_domain, interrupt_on_sigterm
 from nmr_sim.studies.scenario import Scenario, closed_loop_nodes
 from nmr_sim.studies.usage import UsageSampler
 
-PLANT = 'diff_drive_sim'
-PLANT_DONE = ']: done: simulated '  # node_main's log line of a Completed plant
-PLANT_EXIT_GRACE_S = 15.0  # after that line, for its own clean exit
 OWN_SERVER = 'server'  # run_fleet(discovery=...): start a discovery server for the run
 SIMPLE = 'simple'  # simple (all-to-all) discovery
-SERVER = 'discovery_server'  # the name of the fleet's own server among its processes
 SUPER_CLIENT = {'ROS_SUPER_CLIENT': 'TRUE'}
-# Robots started at once. Through one Fast DDS 2.14 discovery server 81 processes started
-# together matched within seconds; 201 did not within 10 minutes (readers of the recorders,
-# super clients, never reached the plants), as in eProsima/Fast-DDS#5767 and #6359.
-WAVE_ROBOTS = 20
-WAVE_SETTLE_S = 120.0  # longest wait for a wave before the next one starts anyway
-WAVE_GAP_S = 15.0  # between waves of robots without a recorder (nothing tells their discovery)
-RECORDER_READY = 'named topics recorded: graph polling stopped'  # record's line once it has every topic
+# Robots per discovery server (41 processes). One Fast DDS 2.14 server matched 81 processes
+# started together within seconds, but not 201 within 10 minutes (the plants never matched
+# their recorders' readers; the same with the robots started 20 at a time), as in
+# eProsima/Fast-DDS#5767 and #6359; robots only need to discover their own robot's nodes.
+ROBOTS_PER_SERVER = 10
 
 
 def robot_namespace(k: int) -> str:
@@ -127,35 +121,6 @@ def _metrics(run, settle_time: float) -> Dict[str, float]:
         return tracking_metrics(run, settle_time=0.0)
 
 
-def _stop_all_at_once(groups, timeout: float = 20.0, abort_wait: float = 2.0) -> None:
-    """Stop every live process of every group together: one SIGINT each, a shared deadline
-    for a clean exit, then SIGABRT (a node's faulthandler logs where it hangs) and SIGKILL
-    to what is left, so the groups' own stop_all only reaps. (A second SIGINT would cut a
-    clean shutdown short; and one group after the other, each with its own deadline, took
-    minutes when several nodes hung in Fast DDS's endpoint teardown.)"""
-    procs = [p for g in groups for p in g.processes.values() if p.poll() is None]
-    for sig, wait in ((signal.SIGINT, timeout), (signal.SIGABRT, abort_wait), (signal.SIGKILL, 0.0)):
-        for proc in procs:
-            if proc.poll() is None:
-                try:
-                    os.killpg(proc.pid, sig)
-                except ProcessLookupError:
-                    pass
-        deadline = time.monotonic() + wait
-        while any(p.poll() is None for p in procs) and time.monotonic() < deadline:
-            time.sleep(0.05)  # waiting for child processes to exit
-        procs = [p for p in procs if p.poll() is None]
-        if not procs:
-            return
-
-
-def _plant_done(group: ProcessGroup) -> bool:
-    """The plant logged its Completed line (node_main: "done: simulated ..."): it has
-    simulated its duration and flushed its last samples to the recorder, even if it then
-    hangs in rclpy's destroy_node (seen in Fast DDS 2.14 with 80 processes)."""
-    return PLANT_DONE in group.log(PLANT)
-
-
 def _fleet_base(base: Scenario, n: int) -> Scenario:
     """Discovery of 4 n participants on one host takes long on a loaded machine: give the
     plants' first lockstep step time (the plant's own default is 60 s) and the first answers,
@@ -167,13 +132,13 @@ def _fleet_base(base: Scenario, n: int) -> Scenario:
         **base.plant_parameters})
 
 
-def _fleet_environment(n: int, discovery_server: Optional[str]) -> Dict[str, str]:
+def _fleet_environment(n: int, partitions: Optional[Partitions]) -> Dict[str, str]:
     """The Fast DDS profile of the fleet's processes, unless the caller set one: for clients
     of a discovery server ``fastdds_discovery.xml``; for simple discovery of more than 32
     processes per domain ``fastdds_many_participants.xml``."""
     if 'FASTRTPS_DEFAULT_PROFILES_FILE' in os.environ:
         return {}
-    if discovery_server is not None:
+    if partitions is not None:
         return {'FASTRTPS_DEFAULT_PROFILES_FILE': str(profiles_file())}
     if 4 * n > 32:
         return {'FASTRTPS_DEFAULT_PROFILES_FILE': str(
@@ -181,101 +146,24 @@ def _fleet_environment(n: int, discovery_server: Optional[str]) -> Dict[str, str
     return {}
 
 
-def _discovery(stack: ExitStack, discovery: str, work_dir: Path) -> tuple:
-    """(ROS_DISCOVERY_SERVER value or None for simple discovery, the fleet's own server or None)."""
+def _discovery(stack: ExitStack, discovery: str, work_dir: Path, robots: range,
+               robots_per_server: int) -> tuple:
+    """(Partitions, or None for simple discovery; the fleet's own servers, one per group of
+    ``robots_per_server`` robots, started here)."""
     if discovery == SIMPLE:
-        return None, None
-    if discovery == OWN_SERVER:
-        server = stack.enter_context(DiscoveryServer(work_dir / 'logs' / f'{SERVER}.log'))
-        return server.clients, server
-    parse_server_list(discovery)
-    return discovery, None
+        return None, []
+    if discovery != OWN_SERVER:
+        return Partitions(tuple(parse_server_list(discovery)), robots_per_server), []
+    servers = [stack.enter_context(DiscoveryServer(work_dir / 'logs' / f'{SERVER}{j}.log', server_id=j))
+               for j in range(-(-len(robots) // robots_per_server))]
+    return Partitions(tuple((s.address, s.port) for s in servers), robots_per_server, robots.start), servers
 
 
-def _processes(groups, server: Optional[DiscoveryServer]) -> Dict[tuple, object]:
-    """Every process of the fleet by (robot index from 0, name); the server as (None, SERVER)."""
-    procs = {(k, name): proc for k, g in enumerate(groups) for name, proc in g.processes.items()}
-    if server is not None:
-        procs[(None, SERVER)] = server.process
-    return procs
-
-
-def _check_alive(groups, robots: Sequence[int], server: Optional[DiscoveryServer]) -> None:
-    """NmrError naming the first node that exited early (a plant may exit once done)."""
-    if server is not None and server.process.poll() is not None:
-        raise NmrError(f'the discovery server exited (code {server.process.returncode}):\n'
-                       + server.log_path.read_text(errors='replace')[-1000:])
-    for k, g in zip(robots, groups):
-        for name, proc in g.processes.items():
-            if proc.poll() is not None and (name != PLANT or (proc.returncode != 0 and not _plant_done(g))):
-                raise NmrError(f'robot{k}/{name} exited early (code {proc.returncode}):\n'
-                               + '\n'.join(g.log(name).splitlines()[-15:]))
-
-
-class Waves:
-    """Starts the robots' processes WAVE_ROBOTS robots at a time: the next wave once every robot
-    of the last one is discovered (its recorder records all its topics, or its plant is done),
-    WAVE_GAP_S after it for robots without a recorder, WAVE_SETTLE_S after it at the latest."""
-
-    def __init__(self, groups, specs, size: int = WAVE_ROBOTS):
-        pairs = list(zip(groups, specs))
-        self._pending = [pairs[i:i + size] for i in range(0, len(pairs), size)]
-        self._current: list = []
-        self._started_at = 0.0
-        self.started = 0  # waves started so far
-
-    def poll(self, now: float) -> None:
-        if self._pending and (not self._current or self._settled(now)):
-            self._current = self._pending.pop(0)
-            for group, specs in self._current:
-                for spec in specs:
-                    group.start(spec)
-            self._started_at, self.started = now, self.started + 1
-
-    def _settled(self, now: float) -> bool:
-        waited = now - self._started_at
-        return waited > WAVE_SETTLE_S or all(
-            _plant_done(g) or (RECORDER_READY in g.log('recorder') if 'recorder' in g.processes else waited > WAVE_GAP_S)
-            for g, _ in self._current)
-
-
-def _wait_until_done(groups, robots: Sequence[int], timeout: float, work_dir: Path, waves: Waves,
-                     server: Optional[DiscoveryServer] = None) -> UsageSampler:
-    """Start the robots wave by wave and poll until every plant is done; returns what the
-    processes used meanwhile.
-
-    A plant is done when it exits, or when it logged completion but has not exited
-    PLANT_EXIT_GRACE_S later: hung in its DDS teardown (it is stopped with the rest)."""
-    n = len(groups)
-    deadline = time.monotonic() + timeout
-    usage = UsageSampler()
-    # /proc reads cost ~10 us a process: sample 200 processes every second, 4 every 50 ms
-    every = max(0.05, 0.02 * n)
-    done = [False] * n
-    done_logged_at: List[Optional[float]] = [None] * n
-    next_sample = next_log_check = 0.0
-    while not all(done):
-        now = time.monotonic()
-        if now >= next_sample:
-            usage.sample({key: p.pid for key, p in _processes(groups, server).items() if p.poll() is None})
-            next_sample = now + every
-        if now > deadline:
-            raise NmrError(f'fleet of {n} did not finish within {timeout} s (robots not done: '
-                           f'{[k for k, d in zip(robots, done) if not d]}); logs in {work_dir / "logs"}')
-        _check_alive(groups, robots, server)
-        check_logs = now >= next_log_check
-        for k, g in enumerate(groups):
-            if PLANT not in g.processes:
-                continue  # its wave has not started
-            if done_logged_at[k] is None and check_logs and _plant_done(g):
-                done_logged_at[k] = now
-            done[k] = done[k] or g.processes[PLANT].poll() is not None or (
-                done_logged_at[k] is not None and now - done_logged_at[k] > PLANT_EXIT_GRACE_S)
-        if check_logs:
-            waves.poll(now)
-            next_log_check = now + 0.5
-        time.sleep(0.05)  # polling child processes, not synchronising on ROS
-    return usage
+def _discovery_summary(discovery: str, partitions: Optional[Partitions], own_servers) -> Dict[str, object]:
+    return {'mode': discovery if discovery in (OWN_SERVER, SIMPLE) else 'external',
+            'ROS_DISCOVERY_SERVER': partitions.monitor if partitions else None,
+            'servers': len(own_servers) if own_servers else None,
+            'robots_per_server': partitions.robots_per_server if partitions else None}
 
 
 def _plants_stopped_after_done(groups, codes, robots: Sequence[int], work_dir: Path) -> List[int]:
@@ -284,7 +172,7 @@ def _plants_stopped_after_done(groups, codes, robots: Sequence[int], work_dir: P
     hung_in_shutdown = []
     for k, g, c in zip(robots, groups, codes):
         if c[PLANT] != 0:
-            if c[PLANT] < 0 and _plant_done(g):
+            if c[PLANT] < 0 and plant_done(g):
                 hung_in_shutdown.append(k)
                 continue
             raise NmrError(f'robot{k}: the plant failed (code {c[PLANT]}):\n'
@@ -325,6 +213,15 @@ def _aggregate_rates(robots: List[Dict[str, object]], usage: UsageSampler) -> Di
     }
 
 
+def _start_up(robots: List[Dict[str, object]], wave: int, started_wall: float) -> Dict[str, object]:
+    """Seconds from the fleet's start to the first robot's first step, and per wave from its
+    first robot's first step to its last robot's first step: discovery within the wave."""
+    firsts = [r['rate']['first_s'] for r in robots]
+    waves = [firsts[i:i + wave] for i in range(0, len(firsts), wave)]
+    return {'first_step_after_s': min(firsts) - started_wall,
+            'wave_first_step_spread_s': [max(w) - min(w) for w in waves]}
+
+
 def _cpu_by_process(usage: UsageSampler, robots: Sequence[int]) -> tuple:
     """(CPU seconds per robot and process, CPU seconds per process name over the fleet)."""
     per_robot: List[Dict[str, float]] = [{} for _ in robots]
@@ -332,6 +229,7 @@ def _cpu_by_process(usage: UsageSampler, robots: Sequence[int]) -> tuple:
     for (k, name), seconds in usage.cpu.items():
         if k is not None:
             per_robot[k][name] = seconds
+        name = name.split('#')[0]  # the servers together
         totals[name] = totals.get(name, 0.0) + seconds
     return per_robot, totals
 
@@ -339,60 +237,61 @@ def _cpu_by_process(usage: UsageSampler, robots: Sequence[int]) -> tuple:
 def run_fleet(n: int, base: Scenario, domain_id: int, work_dir: Path, timeout: float = 300.0,
               spacing: float = 5.0, record: bool = True, own_clock: bool = True,
               settle_time: float = 5.0, discovery: str = SIMPLE, first: int = 1,
-              wave: int = WAVE_ROBOTS) -> Dict[str, object]:
+              robots_per_server: int = ROBOTS_PER_SERVER, wave: int = WAVE_ROBOTS) -> Dict[str, object]:
     """Start robots first .. first + n - 1, wait until every plant has finished its duration,
     stop everything and evaluate each robot's bag: step rate, tracking metrics and the
     cross-talk checks, with the CPU, memory and UDP traffic of the run.
 
-    ``discovery``: OWN_SERVER (a fast-discovery-server of this run, localhost; what the fleet
-    command and benchmark use), SIMPLE (the default here, as for the single-robot benchmarks),
-    or the ROS_DISCOVERY_SERVER list of servers that run already. Simple discovery stays
-    localhost-only; above 32 processes per domain it loads the Fast DDS profile
+    ``discovery``: OWN_SERVER (fast-discovery-servers of this run on localhost, one per
+    ``robots_per_server`` robots; what the fleet command and benchmark use), SIMPLE (the default
+    here, as for the single-robot benchmarks), or the ROS_DISCOVERY_SERVER list of servers that
+    run already (robot k a client of server ((k - 1) // robots_per_server) mod their count, so
+    hosts that share the list agree). Simple discovery stays localhost-only; above 32
+    processes per domain it loads the Fast DDS profile
     ``share/nmr_sim/config/fastdds_many_participants.xml`` (unless the caller set
     FASTRTPS_DEFAULT_PROFILES_FILE), without which processes 33+ never discover each other.
 
-    The robots start ``wave`` at a time (Waves), so no more than ~4 ``wave`` processes are
-    being discovered at once.
-
+    Robots start ``wave`` at a time and stop once done (fleet_launch.Launch).
     Raises NmrError when a node dies early or the run exceeds ``timeout`` wall seconds.
     """
-    if n < 1 or first < 1 or wave < 1:
-        raise NmrError('a fleet needs at least one robot, numbered from 1, started at least one at a time')
+    if n < 1 or first < 1 or robots_per_server < 1 or wave < 1:
+        raise NmrError('a fleet needs at least one robot, numbered from 1')
     if base.duration <= 0:
         raise NmrError('a fleet run needs a finite duration')
     work_dir = Path(work_dir)
     base = _fleet_base(base, n)
     robots = range(first, first + n)
     scenarios = [robot_scenario(base, k, spacing, work_dir / 'bags' if record else None) for k in robots]
-    started = time.monotonic()
+    started, started_wall = time.monotonic(), time.time()
     with ExitStack() as stack:
-        servers, own_server = _discovery(stack, discovery, work_dir)
-        env = _fleet_environment(n, servers)
-        groups = [stack.enter_context(ProcessGroup(domain_id, work_dir / 'logs' / f'robot{k}', env, servers))
+        partitions, own_servers = _discovery(stack, discovery, work_dir, robots, robots_per_server)
+        env = _fleet_environment(n, partitions)
+        groups = [stack.enter_context(ProcessGroup(domain_id, work_dir / 'logs' / f'robot{k}', env,
+                                                   partitions.clients(k) if partitions else None))
                   for k in robots]
+        launch = Launch(groups, [robot_nodes(s, own_clock, super_clients=partitions is not None)
+                                 for s in scenarios], robots, wave)
         # on any exit: stop every robot's processes at once (runs before the groups' own
-        # stop_all, which then only reaps, and before the server stops), not one group after the other
-        stack.callback(_stop_all_at_once, groups)
-        waves = Waves(groups, [robot_nodes(s, own_clock, super_clients=servers is not None) for s in scenarios], wave)
-        waves.poll(time.monotonic())
-        usage = _wait_until_done(groups, robots, timeout, work_dir, waves, own_server)
-        _stop_all_at_once(groups)
+        # stop_all, which then only reaps, and before the servers stop), not one group after the other
+        stack.callback(lambda: stop_all_at_once(groups, launch.signalled))
+        usage = run_until_done(launch, timeout, work_dir, own_servers)
+        stop_all_at_once(groups, launch.signalled)
         codes = [g.stop_all() for g in groups]
     wall = time.monotonic() - started
     hung_in_shutdown = _plants_stopped_after_done(groups, codes, robots, work_dir)
     cpu, cpu_totals = _cpu_by_process(usage, robots)
     result: Dict[str, object] = {
-        'robots_n': n, 'first_robot': first, 'waves': waves.started, 'lockstep': base.lockstep, 'rate_hz': base.rate,
-        'duration_s': base.duration, 'processes': sum(len(g.processes) for g in groups) + bool(own_server),
-        'discovery': {'mode': discovery if discovery in (OWN_SERVER, SIMPLE) else 'external',
-                      'ROS_DISCOVERY_SERVER': servers},
+        'robots_n': n, 'first_robot': first, 'waves': launch.waves, 'lockstep': base.lockstep, 'rate_hz': base.rate,
+        'duration_s': base.duration, 'processes': sum(len(g.processes) for g in groups) + len(own_servers),
+        'discovery': _discovery_summary(discovery, partitions, own_servers),
         'wall_s': wall, 'cpu_s_by_process': cpu_totals, **usage.summary(),
         'robots': [{'robot': k, 'namespace': s.namespace, 'exit_codes': codes[i], 'cpu_s': cpu[i],
+                    'ROS_DISCOVERY_SERVER': groups[i].env.get('ROS_DISCOVERY_SERVER'),
                     **(_evaluate_bag(s, settle_time) if record else {})}
                    for i, (k, s) in enumerate(zip(robots, scenarios))],
         'plants_stopped_after_done': hung_in_shutdown}
     if record:
-        result.update(_aggregate_rates(result['robots'], usage))
+        result.update({**_aggregate_rates(result['robots'], usage), **_start_up(result['robots'], wave, started_wall)})
     return result
 
 
@@ -443,14 +342,36 @@ def _parser() -> argparse.ArgumentParser:
     parser.add_argument('--domain', type=int, default=None, help='preferred ROS_DOMAIN_ID (default: any free one)')
     parser.add_argument('--out', default='bags/fleet', help='work directory (bags, logs, fleet.json)')
     parser.add_argument('--wave', type=int, default=WAVE_ROBOTS,
-                        help='robots started at once; the next wave once these are discovered')
+                        help="robots started at once; the next wave once these are done")
     found = parser.add_mutually_exclusive_group()
     found.add_argument('--discovery-server', metavar='ADDRESS:PORT[;ADDRESS:PORT]', default=None,
-                       help='use these running Fast DDS discovery servers (ROS_DISCOVERY_SERVER syntax) '
-                            'instead of starting one: a fleet over several hosts')
+                       help='use these running Fast DDS discovery servers (ROS_DISCOVERY_SERVER syntax, position '
+                            '= server id) instead of starting them: a fleet over several hosts')
     found.add_argument('--simple-discovery', action='store_true',
                        help='no discovery server: simple (all-to-all) discovery, localhost only')
+    parser.add_argument('--robots-per-server', type=int, default=ROBOTS_PER_SERVER,
+                        help='robots that share a discovery server (and see each other in the graph)')
     return parser
+
+
+def _report(result: Dict[str, object], problems: List[str]) -> str:
+    found = result['discovery']
+    how = (f'{found["servers"] or "external"} discovery server(s), {found["robots_per_server"]} robots each'
+           if found['ROS_DISCOVERY_SERVER'] else 'simple discovery')
+    spreads = ', '.join(f'{s:.1f}' for s in result['wave_first_step_spread_s'])
+    lines = [f'fleet: {result["robots_n"]} robots ({result["processes"]} processes, {how}), wall '
+             f'{result["wall_s"]:.1f} s, per robot {result["per_robot_steps_per_s_mean"]:.0f} steps/s '
+             f'(min {result["per_robot_steps_per_s_min"]:.0f}), all robots {result["aggregate_steps_per_s"]:.0f} steps/s',
+             f'start-up: first step {result["first_step_after_s"]:.1f} s after the start; first to last robot '
+             f'stepping in each of {result["waves"]} wave(s): {spreads} s', *usage_lines(result),
+             'cross-talk: ' + ('none' if not problems else '; '.join(problems))]
+    if found['ROS_DISCOVERY_SERVER']:
+        lines.append(f'the whole fleet\'s graph (while it runs): ROS_DISCOVERY_SERVER="{found["ROS_DISCOVERY_SERVER"]}" '
+                     'ROS_SUPER_CLIENT=TRUE')
+    if result['plants_stopped_after_done']:
+        lines.append(f'note: the plants of robots {result["plants_stopped_after_done"]} completed but hung in '
+                     'their DDS shutdown and were stopped by a signal')
+    return '\n'.join(lines)
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
@@ -462,13 +383,16 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
             parse_server_list(opts.discovery_server)
     except NmrError as exc:
         parser.error(str(exc))
+    if min(opts.robots, opts.first_robot, opts.robots_per_server, opts.wave) < 1:
+        parser.error('--robots, --first-robot, --robots-per-server and --wave must be at least 1')
     base = Scenario(controller=opts.controller, trajectory=opts.trajectory, preset=opts.preset,
                     lockstep=not opts.real_time, rate=opts.rate, duration=opts.duration)
     interrupt_on_sigterm()  # a CI timeout or `timeout` must stop the robots too, not orphan 4 n processes
     try:
         with allocate_domain(opts.domain) as domain:
             result = run_fleet(opts.robots, base, domain, Path(opts.out), discovery=discovery,
-                               first=opts.first_robot, wave=opts.wave, timeout=opts.duration * 5 + 30 * opts.robots)
+                               first=opts.first_robot, robots_per_server=opts.robots_per_server, wave=opts.wave,
+                               timeout=opts.duration * 5 + 30 * opts.robots)
     except NmrError as exc:
         print(f'fleet: error: {exc}', file=sys.stderr)
         return 1
@@ -477,15 +401,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return 130
     problems = cross_talk_problems(result)
     Path(opts.out, 'fleet.json').write_text(json.dumps(result, indent=1, default=str) + '\n')
-    how = result['discovery']['ROS_DISCOVERY_SERVER'] or 'simple discovery'
-    print(f'fleet: {opts.robots} robots ({result["processes"]} processes, discovery: {how}), wall '
-          f'{result["wall_s"]:.1f} s, per robot {result["per_robot_steps_per_s_mean"]:.0f} steps/s, '
-          f'all robots {result["aggregate_steps_per_s"]:.0f} steps/s')
-    print('\n'.join(usage_lines(result)))
-    print('cross-talk: ' + ('none' if not problems else '; '.join(problems)))
-    if result['plants_stopped_after_done']:
-        print(f'note: the plants of robots {result["plants_stopped_after_done"]} completed but hung in '
-              'their DDS shutdown and were stopped by a signal')
+    print(_report(result, problems))
     return 0 if not problems else 1
 
 
