@@ -35,6 +35,7 @@ import dataclasses
 import io
 import json
 import os
+import re
 import shutil
 import sys
 import tempfile
@@ -319,6 +320,9 @@ def _real_time_run(rate: float, duration: float, work: Path):
                     lockstep=False, rate=rate, duration=duration)
     with allocate_domain() as domain:
         result = run_fleet(1, base, domain, work, timeout=120.0)
+    # the plant's own count: periods its timer dropped, apart from samples the recorder lost
+    done = re.search(r'in (\d+) periods \((\d+) periods skipped',
+                     (work / 'logs' / 'robot1' / 'diff_drive_sim.log').read_text())
     bag = Path(result['robots'][0]['bag'])
     log_ns, stamp_ns = [], []
     for m in read_messages(bag, ['/robot1/ground_truth']):
@@ -334,6 +338,8 @@ def _real_time_run(rate: float, duration: float, work: Path):
     missed = int(round(expected - len(stamp_ns)))
     late = int(np.sum(np.diff(stamp_ns) > 1.5 * period))
     return {'rate_hz': rate, 'samples': len(stamp_ns), 'missed': max(missed, 0), 'late_periods': late,
+            'plant_periods': int(done.group(1)) if done else None,
+            'plant_skipped': int(done.group(2)) if done else None,
             'sub_p50_ms': float(np.percentile(at_sub, 50)), 'sub_p99_ms': float(np.percentile(at_sub, 99)),
             'pub_p50_ms': float(np.percentile(at_pub, 50)), 'pub_p99_ms': float(np.percentile(at_pub, 99)),
             'sub_max_ms': float(at_sub.max())}
@@ -355,6 +361,8 @@ def bench_real_time(t: Table, work: Path, quick: bool):
         ok = r['missed'] <= 0.01 * r['samples'] and r['late_periods'] <= 0.01 * r['samples']
         t.add('real time', f'{rate:.0f} Hz: missed / late periods', f'{r["missed"]}/{r["late_periods"]}',
               f'of {r["samples"]}' + ('' if ok else ' FAIL'), detail=r)
+        t.add('real time', f'  {rate:.0f} Hz: periods the plant timer skipped', r['plant_skipped'] or 0,
+              f'of {r["plant_periods"]}')
         if not ok:
             break
         best = rate

@@ -36,6 +36,7 @@ DEFAULT_PRESET = 'mart_like'  # the non-ideal "I + Delta" robot of the seed pape
 RETRANSMIT_S = 0.1
 FLUSH_TIMEOUT_S = 1.0  # longest wait for subscribers to acknowledge the final samples
 LOCKSTEP_DEPTH = 1000  # history of the state publishers in lockstep (see _create_publishers)
+REAL_TIME_DEPTH = 100  # in real time: 0.2 s at 500 Hz (a depth of 10 lost samples to a recorder held up 20 ms)
 # odometry covariance: small on the measured axes, large on the unobservable ones (REP-105 style)
 ODOM_POSE_COV = [1e-4, 0, 0, 0, 0, 0, 0, 1e-4, 0, 0, 0, 0, 0, 0, 1e6, 0, 0, 0,
                  0, 0, 0, 1e6, 0, 0, 0, 0, 0, 0, 1e6, 0, 0, 0, 0, 0, 0, 1e-3]
@@ -155,7 +156,7 @@ class PlantNode(Node):
         # recorder: a reliable KEEP_LAST writer drops its oldest unacknowledged sample when its
         # history is full, so a depth of 10 lost ground_truth stamps in the bag under load.
         # Keep LOCKSTEP_DEPTH steps of backlog instead (a few MiB).
-        depth = LOCKSTEP_DEPTH if self._mode == 'lockstep' else 10
+        depth = LOCKSTEP_DEPTH if self._mode == 'lockstep' else REAL_TIME_DEPTH
         self._odom_pub = self.create_publisher(Odometry, 'odom', depth)
         self._truth_pub = self.create_publisher(Odometry, 'ground_truth', depth)
         self._wheels_pub = self.create_publisher(JointState, 'wheel_states', depth)
@@ -195,6 +196,7 @@ class PlantNode(Node):
 
     def _start_real_time(self) -> None:
         self._last_tick_ns: Optional[int] = None
+        self._skipped = 0  # periods the timer dropped (it ran late): reported when done
         self._start_ns = self.get_clock().now().nanoseconds
         self._jumps = watch_time_jumps(self, self._on_time_jump)
         self.create_timer(1.0 / self._rate, self._on_tick)
@@ -318,12 +320,15 @@ class PlantNode(Node):
         if self._last_tick_ns is not None:
             self._integrate(self._last_tick_ns, now)
             self._steps += 1
+            # ticks more than 1.5 periods apart: the timer ran late and dropped the periods between
+            self._skipped += max(0, (now - self._last_tick_ns + self._dt_ns // 2) // self._dt_ns - 1)
         self._last_tick_ns = now
         self._publish_pose_measurement(now)
         self._publish_state(now)
         if self._duration and (now - self._start_ns) * NS >= self._duration:
             self._flush()
-            raise Completed(f'simulated {self._duration} s')
+            raise Completed(f'simulated {self._duration} s in {self._steps + 1} periods '
+                            f'({self._skipped} periods skipped: the timer ran late)')
 
     def _integrate(self, last_ns: int, now_ns: int) -> None:
         """The elapsed interval: the command while it is valid, then zero (see plant.realtime)."""
