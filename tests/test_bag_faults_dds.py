@@ -50,6 +50,27 @@ def test_recorder_signalled_at_a_random_moment_keeps_every_received_message(doma
     assert f'bag closed: {len(numbers)} messages' in log
 
 
+def test_recorder_signalled_while_behind_its_publisher_takes_what_it_had_received(domain_id, tmp_path):
+    """A burst of 1,000 messages, every one acknowledged by the recorder's reader (so in its DDS
+    history), then SIGINT at once: the recorder, still taking them one by one, writes them all
+    (rclpy's own handler shut the context down first and lost the rest)."""
+    from rclpy.duration import Duration
+    bag, burst = tmp_path / 'bag', 1000
+    with ProcessGroup(domain_id, tmp_path / 'logs') as group, Probe(domain_id) as probe:
+        group.start(NodeSpec('nmr_msgs_util', 'record', 'recorder', arguments=('-o', str(bag), 'counter')))
+        pub = probe.publisher(UInt32, 'counter', qos=burst)
+        probe.wait_for_subscribers(pub)
+        assert wait_for_log(group, 'recorder', 'recording /counter'), group.log('recorder')
+        for k in range(burst):
+            pub.publish(UInt32(data=k))
+        assert pub.wait_for_all_acked(Duration(seconds=10.0))
+        code = group.stop('recorder', sig=signal.SIGINT)
+        log = group.log('recorder')
+    assert code == 0, log
+    numbers = [m.message.data for m in read_messages(bag)]
+    assert numbers == list(range(burst)), (len(numbers), log[-500:])
+
+
 # runs argv[1:], passes its stderr and exit code on, prints its peak RSS (kB): a small launcher's
 # child, so the figure is the tool's own (a child forked from this test process, ~1 GB after the
 # suite's earlier tests, counts the pages it shared before exec; RUSAGE_CHILDREN here, the largest

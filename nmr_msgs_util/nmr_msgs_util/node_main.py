@@ -24,8 +24,9 @@ def _wants_help(argv: Sequence[str]) -> bool:
 
 
 def run_node(node_class: Callable[..., 'rclpy.node.Node'], args: Optional[Sequence[str]] = None,
-             **kwargs) -> int:
-    """Spin ``node_class(**kwargs)`` until SIGINT/SIGTERM; exit code 2 on an ``NmrError``.
+             body: Callable[['rclpy.node.Node'], object] = rclpy.spin, **kwargs) -> int:
+    """Spin ``node_class(**kwargs)`` (``body``, see ``run``) until SIGINT/SIGTERM; exit code 2 on
+    an ``NmrError``.
 
     ``--help`` prints ``node_class.help(**kwargs)`` where the class has one (the
     controller: its law's gains), else its docstring (its topics and parameters).
@@ -36,7 +37,7 @@ def run_node(node_class: Callable[..., 'rclpy.node.Node'], args: Optional[Sequen
         helper = getattr(node_class, 'help', None)
         print(helper(**kwargs) if helper else (node_class.__doc__ or node_class.__name__))
         return 0
-    return run(argv, lambda: node_class(**kwargs))
+    return run(argv, lambda: node_class(**kwargs), body)
 
 
 def closing_logger(node):

@@ -3,7 +3,9 @@
 Subscribes to every matching topic as it appears (raw CDR, no
 deserialisation), with a QoS compatible with its publishers (transient-local
 when all of them are), and stores the publishers' QoS in the metadata.
-SIGINT or SIGTERM closes the bag completely. Message log times are the
+SIGINT or SIGTERM closes the bag completely, after taking every message the
+recorder had already received (``spin_then_drain``: a recorder that lags behind
+its publishers loses none of their last messages; a second signal stops at once). Message log times are the
 recorder's clock: sim time under ``use_sim_time``.
 
 Options carry ``ros2 bag record``'s names (README, "Bags and tools"). Log times
@@ -23,19 +25,23 @@ import importlib
 import re
 import signal
 import sys
+import time
 from typing import List, Optional, Sequence
 
 from rclpy.clock import Clock, ClockType
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
+from rclpy.signals import uninstall_signal_handlers
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
 from nmr_msgs_util.mcap_bag import DEFAULT_CHUNK_SIZE, STORAGE_PRESETS, MessageCache, SplitBagWriter
 from nmr_msgs_util.node_main import closing_logger, run_node
 
 HIDDEN = ('/rosout', '/parameter_events')
+DRAIN_MAX_S = 5.0  # after a signal: the longest the already received messages are taken for
 
 
 def message_class(msgtype: str):
@@ -72,6 +78,7 @@ class Recorder(Node):
                                       max_duration_s=max_duration_s, chunk_size=chunk_size,
                                       storage=STORAGE_PRESETS[storage_preset] if storage_preset else None)
         self._cache = MessageCache(self._writer, max_cache_size)
+        self.received = 0   # messages taken (counted by spin_then_drain)
         self._last_ns = 0
         self._recorded = {}
         self._discover_timer = None
@@ -125,6 +132,7 @@ class Recorder(Node):
                                       throttle_duration_sec=5.0)
         self._last_ns = max(self._last_ns, now)
         self._cache.write(topic, self._last_ns, data)
+        self.received += 1
 
     def record_published(self, publisher, msgtype: str) -> None:
         """Record this node's own ``publisher`` by ``write_published``, not by a subscription:
@@ -145,6 +153,29 @@ class Recorder(Node):
         total = sum(self._writer.counts.values())
         closing_logger(self).info(f'bag closed: {total} messages in {self._writer.path} '
                                f'({len(self._writer.files)} file(s))')
+
+
+def spin_then_drain(node: Recorder) -> None:
+    """Spin until SIGINT/SIGTERM, then take what the DDS readers already hold before the bag is
+    closed: until a pass finds nothing ready, at most DRAIN_MAX_S, or a second signal.
+
+    rclpy's own handlers would shut the context down at once, and a recorder that lagged
+    behind (one of 44 processes on 2 cores) lost the last 47 of a robot's 301 steps, which the
+    plant had already had acknowledged: a flag instead.
+    """
+    uninstall_signal_handlers()
+    signals: List[int] = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda number, _frame: signals.append(number))
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    while not signals:
+        executor.spin_once(timeout_sec=0.1)
+    deadline, idle = time.monotonic() + DRAIN_MAX_S, 0
+    while len(signals) < 2 and idle < 3 and time.monotonic() < deadline:
+        before = node.received
+        executor.spin_once(timeout_sec=0.0)
+        idle = idle + 1 if node.received == before else 0   # (a pass may run a timer instead)
 
 
 def main(args: Optional[List[str]] = None) -> int:
@@ -188,8 +219,8 @@ def main(args: Optional[List[str]] = None) -> int:
             re.compile(pattern or '')
         except re.error as exc:
             parser.error(f'{flag} {pattern!r}: {exc}')
-    return run_node(Recorder, [argv[0]] + argv[cut:], output=opts.output, topics=opts.topics,
-                    regex=opts.regex, record_all=opts.all, compress=opts.compress,
+    return run_node(Recorder, [argv[0]] + argv[cut:], body=spin_then_drain, output=opts.output,
+                    topics=opts.topics, regex=opts.regex, record_all=opts.all, compress=opts.compress,
                     max_bytes=opts.max_bag_size, max_duration_s=opts.max_bag_duration,
                     chunk_size=opts.chunk_size, exclude_topics=opts.exclude_topics,
                     exclude_regex=opts.exclude_regex, node_name=opts.node_name, use_sim_time=opts.use_sim_time,
