@@ -36,7 +36,9 @@ pytestmark = pytest.mark.integration
 TRACKERS = ('geometric_tracker', 'kanayama_tracker', 'smc_tracker', 'hgo_smc_tracker')
 SETTLE_S = 16.0    # s after the new law's first command (measured: 6-14 s on mart_like)
 WINDOW_S = 4.0     # s over which it must then stay close
-BOUND_M = {'hgo_smc_tracker': 0.08}  # output feedback on the noisy 20 Hz pose; the others 0.04 m
+# output feedback on the noisy 20 Hz pose: 38-85 mm measured (the most from 1.8 m off); the others
+# 0.04 m. Far from the 1-3 m limit cycles without the large-error regime
+BOUND_M = {'hgo_smc_tracker': 0.1}
 OVERRIDE = VelocityCommand(0.6, -0.6)
 OVERRIDE_S = 1.0   # s of override after the kill; then the reference's (v, omega) in open loop
 # radius 1 m at 0.6 m/s: the wheels (1.5 m/s) leave the robot room to catch up. The default
