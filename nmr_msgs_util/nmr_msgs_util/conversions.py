@@ -19,6 +19,7 @@ from geometry_msgs.msg import (AccelStamped, Pose, PoseWithCovarianceStamped, Tr
                                Vector3Stamped)
 from nav_msgs.msg import Odometry
 
+from nmr_msgs_util.geometry import quaternion_to_yaw
 from nmr_msgs_util.types import ReferenceSample, RobotState, TrackingError, VelocityCommand
 
 NS_PER_S = 1_000_000_000
@@ -36,11 +37,6 @@ def ns_to_stamp(ns: int) -> Time:
 def yaw_to_quaternion(yaw: float):
     """(x, y, z, w) of a rotation by ``yaw`` about z."""
     return 0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw)
-
-
-def quaternion_to_yaw(q) -> float:
-    """Yaw of a quaternion (rotation about z; roll/pitch ignored)."""
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
 
 
 def _fill_pose(pose, x: float, y: float, yaw: float) -> None:

@@ -22,6 +22,12 @@ def wrap_angle(angle):
     return wrap_array(np.array(angle, dtype=float))   # a copy: never the caller's array
 
 
+def quaternion_to_yaw(q) -> float:
+    """Yaw of a quaternion with fields x, y, z, w (rotation about z; roll/pitch ignored): any
+    geometry_msgs/Quaternion, rclpy's or a bag reader's."""
+    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+
+
 def wrap_array(angle: np.ndarray) -> np.ndarray:
     """``wrap_angle`` of a float array, without its conversion (the hot paths pass arrays).
 

@@ -4,13 +4,15 @@ from __future__ import annotations
 import contextlib
 import faulthandler
 import os
+import signal
 import sys
 import threading
-from typing import Callable, Optional, Sequence
+from typing import Callable, List, Optional, Sequence
 
 import rclpy
 import rclpy.logging
 from rclpy.executors import ExternalShutdownException
+from rclpy.signals import uninstall_signal_handlers
 
 from nmr_msgs_util.errors import Completed, NmrError, one_line
 from nmr_msgs_util.ros_params import warn_unknown_overrides
@@ -38,6 +40,17 @@ def run_node(node_class: Callable[..., 'rclpy.node.Node'], args: Optional[Sequen
         print(helper(**kwargs) if helper else (node_class.__doc__ or node_class.__name__))
         return 0
     return run(argv, lambda: node_class(**kwargs), body)
+
+
+def flag_signals() -> List[int]:
+    """SIGINT/SIGTERM append their number to the returned list instead of rclpy's handlers
+    shutting the context down at once: a node that must still publish or take messages while
+    it stops (a last zero command, a recorder's backlog) checks the list in its spin loop."""
+    uninstall_signal_handlers()
+    signals: List[int] = []
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda number, _frame: signals.append(number))
+    return signals
 
 
 def closing_logger(node):

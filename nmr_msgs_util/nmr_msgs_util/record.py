@@ -34,11 +34,10 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
-from rclpy.signals import uninstall_signal_handlers
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
 from nmr_msgs_util.mcap_bag import DEFAULT_CHUNK_SIZE, STORAGE_PRESETS, MessageCache, SplitBagWriter
-from nmr_msgs_util.node_main import closing_logger, run_node
+from nmr_msgs_util.node_main import closing_logger, flag_signals, run_node
 
 HIDDEN = ('/rosout', '/parameter_events')
 DRAIN_MAX_S = 5.0  # after a signal: the longest the already received messages are taken for
@@ -161,12 +160,9 @@ def spin_then_drain(node: Recorder) -> None:
 
     rclpy's own handlers would shut the context down at once, and a recorder that lagged
     behind (one of 44 processes on 2 cores) lost the last 47 of a robot's 301 steps, which the
-    plant had already had acknowledged: a flag instead.
+    plant had already had acknowledged: ``flag_signals`` instead.
     """
-    uninstall_signal_handlers()
-    signals: List[int] = []
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda number, _frame: signals.append(number))
+    signals = flag_signals()
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     while not signals:

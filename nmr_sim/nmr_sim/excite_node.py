@@ -19,9 +19,7 @@ from __future__ import annotations
 
 import argparse
 import faulthandler
-import signal
 import sys
-import threading
 import time
 from typing import List, Optional
 
@@ -30,12 +28,11 @@ from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.executors import SingleThreadedExecutor
-from rclpy.signals import uninstall_signal_handlers
 
 from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.errors import FatalError, NmrError
 from nmr_msgs_util.graph import TypeMismatchWatch, node_of, type_name
-from nmr_msgs_util.node_main import closing_logger, run
+from nmr_msgs_util.node_main import closing_logger, flag_signals, run
 from nmr_msgs_util.record import Recorder
 from nmr_msgs_util.types import VelocityCommand
 from nmr_msgs_util.wait_report import WaitReport
@@ -214,19 +211,16 @@ def _spin(node: ExciteNode) -> None:
     """Spin until the excitation ends or SIGINT/SIGTERM; the context stays valid for the stop.
 
     rclpy's own handlers would shut the context down first, and a zero command could
-    no longer be published: a flag instead, seen within POLL_S.
+    no longer be published: ``flag_signals`` instead, seen within POLL_S.
     """
-    uninstall_signal_handlers()
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+    stop = flag_signals()
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    while not (stop.is_set() or node.finished):
+    while not (stop or node.finished):
         executor.spin_once(timeout_sec=POLL_S)
-    node.stop_robot('interrupted' if stop.is_set() else 'excitation done')
+    node.stop_robot('interrupted' if stop else 'excitation done')
     drain = time.monotonic() + DRAIN_S  # the robot's last samples, already on their way
-    while not stop.is_set() and time.monotonic() < drain:
+    while not stop and time.monotonic() < drain:
         executor.spin_once(timeout_sec=POLL_S)
 
 

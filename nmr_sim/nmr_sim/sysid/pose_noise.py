@@ -27,13 +27,13 @@ from typing import Dict, NamedTuple, Optional, Sequence
 import numpy as np
 
 from nmr_msgs_util.bag_io import read_messages
-from nmr_msgs_util.conversions import NS_PER_S, quaternion_to_yaw, stamp_to_ns
 from nmr_msgs_util.errors import NmrError
-from nmr_msgs_util.geometry import wrap_array
+from nmr_msgs_util.geometry import quaternion_to_yaw, wrap_array
 from nmr_msgs_util.mcap_bag import bag_topics
 
+from .records import ODOMETRY, header_time, topics_named
+
 POSE = 'geometry_msgs/msg/PoseWithCovarianceStamped'
-ODOMETRY = 'nav_msgs/msg/Odometry'
 
 
 class PoseNoise(NamedTuple):
@@ -45,13 +45,10 @@ class PoseNoise(NamedTuple):
     source: str   # 'ground truth' or 'covariance'
 
 
-def _named(topics: Dict[str, str], kind: str, last: str):
-    return sorted(t for t, k in topics.items() if k == kind and t.rsplit('/', 1)[-1] == last)
-
-
-def _poses(msg):
-    p = msg.pose.pose if hasattr(msg.pose, 'pose') else msg.pose
-    return stamp_to_ns(msg.header.stamp) / NS_PER_S, p.position.x, p.position.y, quaternion_to_yaw(p.orientation)
+def _pose_row(msg):
+    """(t s, x, y, yaw) of a PoseWithCovarianceStamped or an Odometry (both: msg.pose.pose)."""
+    p = msg.pose.pose
+    return header_time(msg.header), p.position.x, p.position.y, quaternion_to_yaw(p.orientation)
 
 
 def read_pose_noise(path, pose_topic: Optional[str] = None) -> Optional[PoseNoise]:
@@ -60,7 +57,7 @@ def read_pose_noise(path, pose_topic: Optional[str] = None) -> Optional[PoseNois
     topics = {t: info.msgtype for t, info in bag_topics(path).items()}
     if pose_topic is not None and topics.get(pose_topic) != POSE:
         raise NmrError(f'{path}: no pose topic {pose_topic!r} of type {POSE}')
-    found = [pose_topic] if pose_topic else _named(topics, POSE, 'pose_measurement')
+    found = [pose_topic] if pose_topic else topics_named(topics, (POSE,), 'pose_measurement')
     if not found:
         return None
     if len(found) > 1:
@@ -70,7 +67,7 @@ def read_pose_noise(path, pose_topic: Optional[str] = None) -> Optional[PoseNois
     rows: Dict[str, list] = {found[0]: [], truth_topic: []}
     covariance = []
     for m in read_messages(path, [t for t in rows if t]):
-        rows[m.topic].append(_poses(m.message))
+        rows[m.topic].append(_pose_row(m.message))
         if m.topic == found[0]:
             c = m.message.pose.covariance
             covariance.append((0.5 * (c[0] + c[7]), c[35]))

@@ -39,7 +39,7 @@ def _pick(topics: Dict[str, str], types, last: str, given: Optional[str], what: 
             raise NmrError(f'{path}: no {what} topic {given!r} of type {" or ".join(types)}; '
                            f'topics: {_listing(topics)}')
         return given
-    found = sorted(t for t, kind in topics.items() if kind in types and t.rsplit('/', 1)[-1] == last)
+    found = topics_named(topics, types, last)
     if not found:
         raise NmrError(f'{path}: no {what} topic (a {" or ".join(types)} topic named {last}); topics: {_listing(topics)}')
     if len(found) > 1:
@@ -47,11 +47,17 @@ def _pick(topics: Dict[str, str], types, last: str, given: Optional[str], what: 
     return found[0]
 
 
+def topics_named(topics: Dict[str, str], types, last: str) -> List[str]:
+    """The topics (name -> type) of one of ``types`` whose last name part is ``last``, sorted."""
+    return sorted(t for t, kind in topics.items() if kind in types and t.rsplit('/', 1)[-1] == last)
+
+
 def _listing(topics: Dict[str, str]) -> str:
     return ', '.join(f'{t} [{k}]' for t, k in sorted(topics.items())) or 'none'
 
 
-def _stamp(header) -> float:
+def header_time(header) -> float:
+    """A header's stamp in s."""
     return header.stamp.sec + 1e-9 * header.stamp.nanosec
 
 
@@ -67,11 +73,11 @@ def read_record(path, odom_topic: Optional[str] = None, cmd_topic: Optional[str]
     for m in read_messages(path, [odom, cmd]):
         if m.topic == odom:
             twist = m.message.twist.twist
-            odometry.append((_stamp(m.message.header), m.timestamp_ns * 1e-9, twist.linear.x, twist.angular.z))
+            odometry.append((header_time(m.message.header), m.timestamp_ns * 1e-9, twist.linear.x, twist.angular.z))
         else:
             stamped = hasattr(m.message, 'header')
             twist = m.message.twist if stamped else m.message
-            commands.append((_stamp(m.message.header) if stamped else 0.0, m.timestamp_ns * 1e-9,
+            commands.append((header_time(m.message.header) if stamped else 0.0, m.timestamp_ns * 1e-9,
                              twist.linear.x, twist.angular.z))
     return _experiment(path, odometry, commands)
 
