@@ -80,8 +80,9 @@ def run(opts) -> int:
     base = base_plant(opts)
     output = Path(opts.output)
     records = [read_record(bag, opts.odom_topic, opts.cmd_topic) for bag in opts.bags]
-    result = identify(records, base, try_pi=not opts.first_order_only)
+    # before the fit (tens of seconds): a wrong --pose-topic fails at once
     pose = pooled([n for n in (read_pose_noise(bag, opts.pose_topic) for bag in opts.bags) if n is not None])
+    result = identify(records, base, try_pi=not opts.first_order_only)
     if pose is not None:
         result = dataclasses.replace(result, fields={**result.fields, **pose[0]}, std={**result.std, **pose[1]})
     sources = [str(Path(b)) for b in opts.bags]
