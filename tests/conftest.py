@@ -28,7 +28,10 @@ def closed_loop(domain_id, tmp_path):
     def run(timeout: float = 120.0, **fields):
         bag = tmp_path / f'run{len(runs)}'
         scenario = Scenario(bag=str(bag), **fields)
-        codes = run_scenario(scenario, domain_id, tmp_path / f'logs{len(runs)}', timeout)
+        logs = tmp_path / f'logs{len(runs)}'
+        codes = run_scenario(scenario, domain_id, logs, timeout)
+        for name in (n for n, code in codes.items() if code != 0):  # shown by pytest when the test fails
+            print(f'--- {name} exited {codes[name]}; its log ends:\n' + (logs / f'{name}.log').read_text()[-3000:])
         runs.append(bag)
         return load_run(bag), codes, bag
 

@@ -189,6 +189,26 @@ def test_killed_controller_stops_the_robot_within_cmd_vel_timeout(nodes, probe):
     assert nodes.processes['diff_drive_sim'].poll() is None  # the plant runs on, stopped
 
 
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_stopped_controller_stops_the_robot_at_once(nodes, probe, sig):
+    """A SIGINT/SIGTERM'ed controller sends a last zero command: the robot stops long before
+    its own cmd_vel timeout (2 s here), which is all a SIGKILL leaves."""
+    cmd_timeout = 2.0
+    real_time_loop(nodes, cmd_vel_timeout=cmd_timeout)
+    truth = probe.subscribe(Odometry, 'ground_truth', 200)
+    cmds = probe.subscribe(TwistStamped, 'cmd_vel', 200)
+    assert probe.spin_until(lambda: len(cmds) >= 5 and bool(truth.messages)
+                            and truth.messages[-1].twist.twist.linear.x > 0.5, timeout=30.0)
+    signalled = probe.now_ns() * NS
+    truth.clear()
+    assert nodes.stop('controller', sig=sig) == 0
+    assert probe.collect(truth, lambda ms: any(m.twist.twist.linear.x == 0.0 for m in ms), timeout=5.0)
+    lag = stamp_s(next(m for m in truth.messages if m.twist.twist.linear.x == 0.0)) - signalled
+    print(f'controller signalled ({signal.Signals(sig).name}): robot stopped {lag:.3f} s later')
+    assert lag < 1.0 < cmd_timeout  # unloaded: 0.008-0.013 s; only a zero command stops it this soon
+    assert 'shutting down: commanding zero velocity' in nodes.log('controller')
+
+
 def test_controller_resumes_within_rate_limits_after_a_plant_restart(nodes, probe):
     specs = real_time_loop(nodes)
     cmds = probe.subscribe(TwistStamped, 'cmd_vel', 200)

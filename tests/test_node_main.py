@@ -1,12 +1,17 @@
 """node_main.run: how a node's spin ends becomes its exit code (in this process, on the
 test's own domain, localhost-only discovery)."""
+import os
+import signal
+import subprocess
+import sys
+import time
+
 import pytest
 import rclpy
 import rclpy.node
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 from nmr_msgs_util.errors import NmrError
-from nmr_msgs_util.node_main import run
+from nmr_msgs_util.node_main import run, spin
 
 ARGV = ['node_main_test', '--ros-args', '-r', '__ns:=/node_main_test']
 
@@ -30,26 +35,31 @@ class Node(rclpy.node.Node):
         self.closed += 1
 
 
-def wait_set_after_shutdown(node):
-    """What an executor does when the signal handler's shutdown lands mid-spin."""
-    handle = rclpy.get_default_context().handle  # the executor holds it while it spins
-    rclpy.shutdown()
-    _rclpy.WaitSet(0, 0, 0, 0, 0, 0, handle)
+def signal_mid_spin(sig):
+    """A body that sends itself ``sig`` once it spins, then spins as the default body does."""
+    def body(node, signals):
+        node.create_timer(0.05, lambda: os.kill(os.getpid(), sig))
+        started = time.monotonic()
+        spin(node, signals)
+        assert time.monotonic() - started < 1.0  # seen within POLL_S, not missed
+        node.spun = signals[:]
+        node.context_ok_after_signal = rclpy.ok()
+    return body
 
 
-def test_spin_interrupted_by_a_shutdown_mid_wait_set_is_a_clean_exit():
-    rclpy.init(args=ARGV)
-    try:
-        with pytest.raises(RuntimeError, match='context is not valid'):  # the race's error, reproduced
-            wait_set_after_shutdown(None)
-    finally:
-        rclpy.try_shutdown()
-    assert run(ARGV, Node, wait_set_after_shutdown) == 0
-    assert Node.made[-1].closed == 1  # the node was still closed (a recorder's bag finished)
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_ends_the_spin_with_the_context_still_valid(sig):
+    handlers_before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
+    assert run(ARGV, Node, signal_mid_spin(sig)) == 0
+    node = Node.made[-1]
+    assert node.spun == [sig] and node.closed == 1
+    assert node.context_ok_after_signal  # close() can still publish: a last zero command, a bag's backlog
+    assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == handlers_before
+    assert not rclpy.ok()
 
 
-def test_runtime_error_while_the_context_is_valid_propagates():
-    def fail(node):
+def test_an_unexpected_error_propagates_after_a_clean_teardown():
+    def fail(node, signals):
         raise RuntimeError('a real failure')
     with pytest.raises(RuntimeError, match='a real failure'):
         run(ARGV, Node, fail)
@@ -57,26 +67,35 @@ def test_runtime_error_while_the_context_is_valid_propagates():
 
 
 def test_nmr_error_is_exit_code_2(capsys):
-    def bad(node):
+    def bad(node, signals):
         raise NmrError('bad input\nsecond line')
     assert run(ARGV, Node, bad) == 2
     assert capsys.readouterr().err.strip().startswith('error: bad input')
 
 
-def test_a_hung_dds_teardown_exits_with_the_run_code(monkeypatch):
-    """Fast DDS can deadlock destroying a participant after the node's work is done: the
-    deadline exits with the run's code instead of hanging until a SIGABRT."""
-    import threading
+HOLDS_THE_GIL = r"""
+import re, sys
+from nmr_msgs_util.exit_timer import exit_after
+with exit_after(0.5, int(sys.argv[1])):
+    re.match(r'(a+)+$', 'a' * 60 + 'b')  # a C call that holds the GIL for ages, as a deadlocked destroy_node
+"""
 
-    from nmr_msgs_util import node_main
-    exits = []
-    done = threading.Event()
-    monkeypatch.setattr(node_main, 'TEARDOWN_TIMEOUT_S', 0.05)
-    monkeypatch.setattr(node_main.os, '_exit', lambda code: (exits.append(code), done.set()))
-    with node_main._teardown_deadline(2):
-        assert done.wait(5.0)  # a teardown that does not come back
-    assert exits == [2]
-    exits.clear()
-    with node_main._teardown_deadline(0):
-        pass  # a teardown that does
-    assert not done.clear() and not done.wait(0.2) and exits == []
+
+@pytest.mark.parametrize('code', [0, 2])
+def test_a_teardown_that_hangs_holding_the_gil_exits_with_the_run_code(code):
+    """Fast DDS can deadlock in destroy_node while rclpy holds the GIL: a Python timer thread
+    never runs then (a controller hung until SIGABRT); the exit timer does."""
+    started = time.monotonic()
+    done = subprocess.run([sys.executable, '-c', HOLDS_THE_GIL, str(code)], capture_output=True, text=True,
+                          timeout=30)
+    assert done.returncode == code, done.stderr
+    assert time.monotonic() - started < 10.0
+    assert 'Timeout' in done.stderr and 'line 5' in done.stderr  # the stack of where it hung, for the log
+
+
+def test_the_exit_timer_is_disarmed_when_the_block_ends():
+    done = subprocess.run([sys.executable, '-c',
+                           'import time\nfrom nmr_msgs_util.exit_timer import exit_after\n'
+                           'with exit_after(0.3, 3):\n    pass\ntime.sleep(1.0)\nprint("still here")'],
+                          capture_output=True, text=True, timeout=30)
+    assert (done.returncode, done.stdout.strip(), done.stderr) == (0, 'still here', '')

@@ -9,6 +9,7 @@ from typing import Optional
 from geometry_msgs.msg import AccelStamped, PoseWithCovarianceStamped, Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 
 from nmr_controllers.interface import law_class
@@ -26,6 +27,7 @@ from nmr_msgs_util.wait_report import WaitReport
 NS = 1e-9
 NODE_NAME = 'controller'  # every law: `ros2 param set /controller ...` works whichever runs
 ZERO = VelocityCommand(0.0, 0.0)
+CLOSE_ACK_TIMEOUT_S = 1.0  # longest wait for the robot to acknowledge the last zero command
 
 
 class ControllerNode(Node):
@@ -49,7 +51,10 @@ class ControllerNode(Node):
     stops the robot (zero command) and resets the law; so does a jump of the
     node's clock (bag --loop, restarted simulator, paused player) or of the
     input stamps by more than time_jump_threshold. A cmd_vel subscriber of the
-    other type (Twist vs TwistStamped) is named once in a warning.
+    other type (Twist vs TwistStamped) is named once in a warning. SIGINT/SIGTERM
+    in real time while commanding: one last zero command, acknowledged by the
+    robot (up to 1 s) before the node goes (in lockstep the plant holds the robot
+    between its stamps).
 
     Parameters (the law's gains are listed below):
       rate [Hz] control rate in real time (read-only)
@@ -322,6 +327,13 @@ class ControllerNode(Node):
         self._stopped = self._stop_told = False
         self._cmd_pub.publish(conv.make_cmd_vel(command, stamp, self._base_frame, self._stamped))
         self._error_pub.publish(conv.make_tracking_error(output.error, stamp, self._base_frame))
+
+    def close(self) -> None:
+        """Stopped (SIGINT/SIGTERM, see node_main): a robot still moving gets a zero command
+        now rather than after its own cmd_vel timeout."""
+        if not self._stopped and not self._lockstep:
+            self._stop('shutting down')
+            self._cmd_pub.wait_for_all_acked(Duration(seconds=CLOSE_ACK_TIMEOUT_S))
 
     def _stop(self, why: Optional[str]) -> None:
         """Zero command; the law restarts from scratch when inputs return (``why`` is logged once)."""

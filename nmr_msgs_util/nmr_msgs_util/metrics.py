@@ -69,7 +69,7 @@ def tracking_metrics(run: RunSeries, settle_time: float = 0.0, settling_threshol
     if not steady.any():
         raise ValueError(f'settle_time {settle_time} s is longer than the run')
     last = t >= t[-1] - steady_window
-    cmd = run.cmd_vel
+    cmd = run.cmd_vel.until(t[-1])  # not the zero of a controller stopped after the run
     return {
         'duration_s': float(t[-1] - t[0]),
         'samples': int(len(t)),

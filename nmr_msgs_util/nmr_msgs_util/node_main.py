@@ -3,18 +3,16 @@ from __future__ import annotations
 
 import contextlib
 import faulthandler
-import os
 import signal
 import sys
-import threading
-from typing import Callable, List, Optional, Sequence
+from typing import Callable, Iterator, List, Optional, Sequence
 
 import rclpy
-import rclpy.logging
-from rclpy.executors import ExternalShutdownException
-from rclpy.signals import uninstall_signal_handlers
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.signals import SignalHandlerOptions
 
 from nmr_msgs_util.errors import Completed, NmrError, one_line
+from nmr_msgs_util.exit_timer import exit_after
 from nmr_msgs_util.ros_params import warn_unknown_overrides
 
 
@@ -25,8 +23,46 @@ def _wants_help(argv: Sequence[str]) -> bool:
     return any(a in ('-h', '--help') for a in user)
 
 
+POLL_S = 0.1  # s: longest a spin waits before it looks at the signals again
+
+
+@contextlib.contextmanager
+def flagged_signals() -> Iterator[List[int]]:
+    """Within the block SIGINT/SIGTERM append their number to the list it gives; nothing else
+    happens. The handlers before are back after it (``run`` in a test's own process).
+
+    rclpy's own handlers shut the context down from a C++ thread of their own, at once:
+    a node could then no longer publish or take what it still must while it stops (a
+    last zero command, a recorder's backlog), a signal that landed while an executor
+    built its wait set was missed (a node still spinning 10 s after a SIGINT), and the
+    shutdown raced the main thread's own teardown (a controller hung in destroy_node).
+    Here the main thread alone decides: its spin sees the flag within ``POLL_S``.
+    """
+    signals: List[int] = []
+    before = {sig: signal.signal(sig, lambda number, _frame: signals.append(number))
+              for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield signals
+    finally:
+        for sig, handler in before.items():
+            signal.signal(sig, handler)
+
+
+def spin_while(executor, keep_going: Callable[[], bool]) -> None:
+    """``executor.spin_once`` while ``keep_going()``, looking again at least every ``POLL_S``."""
+    while keep_going():
+        executor.spin_once(timeout_sec=POLL_S)
+
+
+def spin(node, signals: List[int]) -> None:
+    """The default body of ``run``: spin until SIGINT/SIGTERM."""
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    spin_while(executor, lambda: not signals)
+
+
 def run_node(node_class: Callable[..., 'rclpy.node.Node'], args: Optional[Sequence[str]] = None,
-             body: Callable[['rclpy.node.Node'], object] = rclpy.spin, **kwargs) -> int:
+             body: Callable[['rclpy.node.Node', List[int]], object] = spin, **kwargs) -> int:
     """Spin ``node_class(**kwargs)`` (``body``, see ``run``) until SIGINT/SIGTERM; exit code 2 on
     an ``NmrError``.
 
@@ -42,95 +78,43 @@ def run_node(node_class: Callable[..., 'rclpy.node.Node'], args: Optional[Sequen
     return run(argv, lambda: node_class(**kwargs), body)
 
 
-def flag_signals() -> List[int]:
-    """SIGINT/SIGTERM append their number to the returned list instead of rclpy's handlers
-    shutting the context down at once: a node that must still publish or take messages while
-    it stops (a last zero command, a recorder's backlog) checks the list in its spin loop."""
-    uninstall_signal_handlers()
-    signals: List[int] = []
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda number, _frame: signals.append(number))
-    return signals
-
-
-def closing_logger(node):
-    """The node's logger, or after a SIGINT/SIGTERM a console-only one.
-
-    rclpy's signal handler shuts the context down first; a line logged to the node's
-    logger then printed 'Failed to publish log message to rosout'. A logger of another
-    name has no rosout publisher, so its lines reach the console only.
-    """
-    if rclpy.ok():
-        return node.get_logger()
-    return rclpy.logging.get_logger(f'{node.get_logger().name}.closing')
-
-
 TEARDOWN_TIMEOUT_S = 5.0  # longest wait for DDS to let a finished node go
 
 
-@contextlib.contextmanager
-def _teardown_deadline(code: int):
-    """Exit with ``code`` if DDS teardown hangs once the node's work is done and saved.
-
-    Fast DDS 2.14 can deadlock in participant destruction (lease check against endpoint
-    removal, eProsima/Fast-DDS#6502): a reference node that had done its job hung in
-    destroy_node until the test's SIGABRT. Nothing is left to lose by then.
-    """
-    def give_up() -> None:
-        print(f'DDS teardown hung for {TEARDOWN_TIMEOUT_S} s after the node finished: exiting',
-              file=sys.stderr, flush=True)
-        os._exit(code)
-
-    timer = threading.Timer(TEARDOWN_TIMEOUT_S, give_up)
-    timer.daemon = True
-    timer.start()
-    try:
-        yield
-    finally:
-        timer.cancel()
-
-
 def run(argv: Sequence[str], make_node: Callable[[], 'rclpy.node.Node'],
-        body: Callable[['rclpy.node.Node'], object] = rclpy.spin) -> int:
-    """rclpy.init, ``body(make_node())`` (default: spin until SIGINT/SIGTERM), clean shutdown.
+        body: Callable[['rclpy.node.Node', List[int]], object] = spin) -> int:
+    """rclpy.init, ``body(make_node(), signals)`` (default: spin until SIGINT/SIGTERM), clean
+    shutdown; ``signals`` is ``flagged_signals``' list, flagged from before the node exists.
 
     ``Completed`` is a clean exit (0); an ``NmrError`` is one ``error:`` line and exit code 2.
+    A DDS teardown that hangs once the node's work is done and saved (Fast DDS can deadlock
+    destroying a node, eProsima/Fast-DDS#6502) exits with that code after
+    ``TEARDOWN_TIMEOUT_S``: nothing is left to lose by then.
     """
-    rclpy.init(args=list(argv))
+    with flagged_signals() as signals:
+        return _run(argv, make_node, body, signals)
+
+
+def _run(argv, make_node, body, signals: List[int]) -> int:
+    rclpy.init(args=list(argv), signal_handler_options=SignalHandlerOptions.NO)
     node = None
     code = 0
     try:
         node = make_node()
         warn_unknown_overrides(node)
-        body(node)
+        body(node, signals)
     except Completed as done:
         node.get_logger().info(f'done: {done}')
     except NmrError as exc:
         print(f'error: {one_line(exc)}', file=sys.stderr)
         code = 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except RuntimeError:
-        # rclpy's signal handler shuts the context down from its own thread; a spin that was
-        # building its wait set then fails with RCLError ("context is not valid") instead of
-        # raising ExternalShutdownException (ros2/rclpy#398, ros2cli#854). Seen when the
-        # KeyboardInterrupt of a SIGINT landed in a __del__ and was dropped: an interrupted
-        # spin, not an error. While the context is still valid it is a real error.
-        if rclpy.ok():
-            raise
     finally:
         if node is not None:
             close = getattr(node, 'close', None)
             if close is not None:
                 close()  # first, whole: e.g. a bag's index and metadata
-        with _teardown_deadline(code):
+        with exit_after(TEARDOWN_TIMEOUT_S, code):
             if node is not None:
                 node.destroy_node()
-            try:
-                rclpy.try_shutdown()
-            except RuntimeError:
-                # the signal handler's thread shut the context down between try_shutdown's
-                # check and its rcl_shutdown ("rcl_shutdown already called"): that is the goal
-                if rclpy.ok():
-                    raise
+            rclpy.try_shutdown()
     return code

@@ -141,20 +141,6 @@ def parse_remaps(remaps: Sequence[str]) -> Dict[str, str]:
     return out
 
 
-def _spin(executor) -> None:
-    """The player's executor thread; a SIGINT shuts the context down under it: the end, not an error."""
-    from rclpy.executors import ExternalShutdownException
-    try:
-        executor.spin()
-    except ExternalShutdownException:
-        pass
-    except RuntimeError:
-        # the shutdown can land while the executor builds its wait set: RCLError "context is
-        # not valid" instead of ExternalShutdownException (as in node_main); a real error otherwise
-        if executor.context.ok():
-            raise
-
-
 def select_topics(available: Dict[str, TopicInfo], wanted: Optional[Sequence[str]]) -> List[str]:
     """The bag topics to play (all, or the ``--topics`` given; unknown names are an error)."""
     if not wanted:
@@ -414,7 +400,7 @@ def play(node, bag: str, topics: Dict[str, TopicInfo], remaps: Dict[str, str], o
     PlayerInterface(node, control, bag_start, opts.start_offset)
     executor = SingleThreadedExecutor(context=node.context)
     executor.add_node(node)
-    spinner = threading.Thread(target=_spin, args=(executor,), name='player-executor', daemon=True)
+    spinner = threading.Thread(target=executor.spin, name='player-executor', daemon=True)
     spinner.start()
     keyboard = Keyboard(control, node.get_logger().info) if opts.keyboard and sys.stdin.isatty() else None
     try:
@@ -584,14 +570,13 @@ def main(args: Optional[List[str]] = None) -> int:
         print(f'error: {one_line(exc)}', file=sys.stderr)
         return 2
 
-    import rclpy
     from rclpy.node import Node
 
-    from nmr_msgs_util.node_main import closing_logger, run
+    from nmr_msgs_util.node_main import run
 
-    def body(node) -> None:
-        count = play(node, opts.bag, topics, remaps, play_opts, rclpy.ok)
-        closing_logger(node).info(f'played {count} messages from {opts.bag}')
+    def body(node, signals) -> None:
+        count = play(node, opts.bag, topics, remaps, play_opts, lambda: not signals)
+        node.get_logger().info(f'played {count} messages from {opts.bag}')
 
     return run([argv[0]] + argv[cut:], lambda: Node('player'), body)
 

@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import importlib
 import re
-import signal
 import sys
 import time
 from typing import List, Optional, Sequence
@@ -37,7 +36,7 @@ from rclpy.serialization import serialize_message
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
 from nmr_msgs_util.mcap_bag import DEFAULT_CHUNK_SIZE, STORAGE_PRESETS, MessageCache, SplitBagWriter
-from nmr_msgs_util.node_main import closing_logger, flag_signals, run_node
+from nmr_msgs_util.node_main import run_node, spin_while
 
 HIDDEN = ('/rosout', '/parameter_events')
 DRAIN_MAX_S = 5.0  # after a signal: the longest the already received messages are taken for
@@ -142,31 +141,25 @@ class Recorder(Node):
         self._write(publisher.topic_name, serialize_message(msg))
 
     def close(self) -> None:
-        # a second SIGINT/SIGTERM must not interrupt writing the summary and metadata
-        blocked = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
-        try:
-            self._cache.flush()
-            self._writer.close()
-        finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, blocked)
+        # (a second SIGINT/SIGTERM only flags itself: it cannot interrupt the summary and metadata)
+        self._cache.flush()
+        self._writer.close()
         total = sum(self._writer.counts.values())
-        closing_logger(self).info(f'bag closed: {total} messages in {self._writer.path} '
+        self.get_logger().info(f'bag closed: {total} messages in {self._writer.path} '
                                f'({len(self._writer.files)} file(s))')
 
 
-def spin_then_drain(node: Recorder) -> None:
+def spin_then_drain(node: Recorder, signals: List[int]) -> None:
     """Spin until SIGINT/SIGTERM, then take what the DDS readers already hold before the bag is
     closed: until a pass finds nothing ready, at most DRAIN_MAX_S, or a second signal.
 
-    rclpy's own handlers would shut the context down at once, and a recorder that lagged
-    behind (one of 44 processes on 2 cores) lost the last 47 of a robot's 301 steps, which the
-    plant had already had acknowledged: ``flag_signals`` instead.
+    (A recorder that lagged behind, one of 44 processes on 2 cores, had lost the last 47 of a
+    robot's 301 steps, which the plant had already had acknowledged, when rclpy's handlers
+    shut the context down at the signal.)
     """
-    signals = flag_signals()
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    while not signals:
-        executor.spin_once(timeout_sec=0.1)
+    spin_while(executor, lambda: not signals)
     deadline, idle = time.monotonic() + DRAIN_MAX_S, 0
     while len(signals) < 2 and idle < 3 and time.monotonic() < deadline:
         before = node.received

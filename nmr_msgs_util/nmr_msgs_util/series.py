@@ -8,7 +8,7 @@ so one bag of many robots yields one ``RunSeries`` per robot.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
 from typing import Dict, List
 
@@ -27,6 +27,11 @@ class _Stamped:
 
     def __len__(self) -> int:
         return len(self.t)
+
+    def until(self, end: float):
+        """The samples stamped at or before ``end`` (s)."""
+        keep = self.t <= end
+        return replace(self, **{f.name: getattr(self, f.name)[keep] for f in fields(self)})
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ from nmr_msgs_util.bag_io import TYPESTORE, BagError, read_messages
 from nmr_msgs_util.errors import NmrError
 from nmr_msgs_util.mcap_bag import RawMessage, SplitBagWriter, iter_raw
 from nmr_msgs_util.metrics import missed_steps, settling_time
-from nmr_msgs_util.play import ClockTick, _spin, header_stamp_ns, make_schedule, parse_ahead, parse_remaps, playback_events
+from nmr_msgs_util.play import ClockTick, header_stamp_ns, make_schedule, parse_ahead, parse_remaps, playback_events
 from nmr_msgs_util.recover import recover
 from nmr_msgs_util import report
 
@@ -101,32 +101,16 @@ def test_play_argument_parsers_reject_malformed_input():
             parse_ahead(bad)
 
 
-class _RacingExecutor:
-    """An executor whose spin fails as rclpy's does when a SIGINT shuts its context down mid-spin."""
-
-    def __init__(self, context_ok: bool):
-        self.context = type('Context', (), {'ok': lambda _self: context_ok})()
-
-    def spin(self):
-        from rclpy._rclpy_pybind11 import RCLError
-        raise RCLError('failed to initialize wait set: the given context is not valid')
-
-
-def test_player_thread_ends_quietly_when_shutdown_races_its_wait_set():
-    _spin(_RacingExecutor(context_ok=False))  # Ctrl-C of play --loop --clock printed this traceback
-    with pytest.raises(RuntimeError, match='wait set'):
-        _spin(_RacingExecutor(context_ok=True))  # with the context still valid it is a real error
-
-
 # -- report -------------------------------------------------------------------
 HZ = 100
 LATERAL_EARLY, LATERAL_LATE, T_SETTLE, HEADING = 0.02, 0.005, 2.0, 0.1
 DROPPED = (250, 251, 252)  # ground-truth samples missing: one gap of 4 periods = 3 missed steps
 
 
-def _synthetic_run(path: Path, namespace: str = '') -> None:
+def _synthetic_run(path: Path, namespace: str = '', stop_after: bool = False) -> None:
     """Straight reference x = t; the robot is 2 cm to the side until 2 s, then 5 mm, heading 0.1 rad off.
-    Commands v = 1, omega alternating +-0.1 (total variation 0.2 per step)."""
+    Commands v = 1, omega alternating +-0.1 (total variation 0.2 per step); ``stop_after``: and a
+    zero command 0.3 s after the end (a controller stopped after the run)."""
     w = SplitBagWriter(path)
     for t in ('ground_truth', 'odom', 'reference'):
         w.add_topic(f'{namespace}/{t}', ODOM)
@@ -140,6 +124,9 @@ def _synthetic_run(path: Path, namespace: str = '') -> None:
             w.write(f'{namespace}/ground_truth', ns, _odom(ns, t, lateral, HEADING, 1.0, 0.0))
         w.write(f'{namespace}/odom', ns, _odom(ns, t, lateral, HEADING, 1.0, 0.0))
         w.write(f'{namespace}/cmd_vel', ns, _twist(ns, 1.0, 0.1 if i % 2 else -0.1))
+    if stop_after:
+        ns += 3 * NS // 10
+        w.write(f'{namespace}/cmd_vel', ns, _twist(ns, 0.0, 0.0))
     w.close()
 
 
@@ -166,6 +153,13 @@ def test_report_numbers_on_a_run_with_known_errors(tmp_path):
     topics = entry['topics']
     assert topics['/ground_truth']['count'] == 401 - len(DROPPED)
     assert topics['/cmd_vel']['rate_hz'] == pytest.approx(100.0)
+
+
+def test_a_command_after_the_run_is_not_in_its_metrics(tmp_path):
+    _synthetic_run(tmp_path / 'run')
+    _synthetic_run(tmp_path / 'stopped', stop_after=True)
+    assert report.bag_report(tmp_path / 'stopped')[0]['metrics'] == report.bag_report(tmp_path / 'run')[0]['metrics']
+    assert report.bag_report(tmp_path / 'stopped')[0]['topics']['/cmd_vel']['count'] == 402  # still in the bag
 
 
 def test_report_cli_writes_one_json_entry_per_bag_and_overlay_plots(tmp_path):

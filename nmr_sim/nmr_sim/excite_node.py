@@ -32,14 +32,14 @@ from rclpy.executors import SingleThreadedExecutor
 from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.errors import FatalError, NmrError
 from nmr_msgs_util.graph import TypeMismatchWatch, node_of, type_name
-from nmr_msgs_util.node_main import closing_logger, flag_signals, run
+from nmr_msgs_util.node_main import run, spin_while
 from nmr_msgs_util.record import Recorder
 from nmr_msgs_util.types import VelocityCommand
 from nmr_msgs_util.wait_report import WaitReport
 from nmr_sim.sysid.excitation import AXES, MIX, SIGNALS, excitation
 
 NS = 1e-9
-POLL_S = 0.05          # wall-clock period of the start-up checks and the spin loop
+POLL_S = 0.05          # s, wall-clock period of the start-up checks
 FLUSH_TIMEOUT_S = 1.0  # longest wait for the robot to acknowledge the final zero command
 DRAIN_S = 0.3          # recording goes on this long after the last command
 LOCKSTEP_DEPTH = 1000  # as the controllers: history for a recorder that lags behind
@@ -194,34 +194,27 @@ class ExciteNode(Recorder):
 
     def stop_robot(self, why: str) -> None:
         """A zero command unless the last one was zero (lockstep: stamped with the newest odom)."""
-        if self._cmd_pub is None or self._last_sent == ZERO or not self.context.ok():
+        if self._cmd_pub is None or self._last_sent == ZERO:
             return
         stamp = self._pending if self._lockstep and self._pending is not None \
             else self.get_clock().now().nanoseconds
         self._publish(ZERO, stamp)
         self._cmd_pub.wait_for_all_acked(Duration(seconds=FLUSH_TIMEOUT_S))
-        closing_logger(self).info(f'{why}: zero command sent, robot stopped')
+        self.get_logger().info(f'{why}: zero command sent, robot stopped')
 
     def close(self) -> None:
         self.stop_robot('stopping')
         super().close()
 
 
-def _spin(node: ExciteNode) -> None:
-    """Spin until the excitation ends or SIGINT/SIGTERM; the context stays valid for the stop.
-
-    rclpy's own handlers would shut the context down first, and a zero command could
-    no longer be published: ``flag_signals`` instead, seen within POLL_S.
-    """
-    stop = flag_signals()
+def _spin(node: ExciteNode, signals: List[int]) -> None:
+    """Spin until the excitation ends or SIGINT/SIGTERM, stop the robot, take its last samples."""
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    while not (stop or node.finished):
-        executor.spin_once(timeout_sec=POLL_S)
-    node.stop_robot('interrupted' if stop else 'excitation done')
+    spin_while(executor, lambda: not (signals or node.finished))
+    node.stop_robot('interrupted' if signals else 'excitation done')
     drain = time.monotonic() + DRAIN_S  # the robot's last samples, already on their way
-    while not stop and time.monotonic() < drain:
-        executor.spin_once(timeout_sec=POLL_S)
+    spin_while(executor, lambda: not signals and time.monotonic() < drain)
 
 
 def parser() -> argparse.ArgumentParser:

@@ -206,11 +206,10 @@ def reap(proc: subprocess.Popen, timeout: float) -> int:
     try:
         proc.wait(timeout)
     except subprocess.TimeoutExpired:
-        # as ros2 launch does (sigterm_timeout): a second request. rclpy can miss a SIGINT that
-        # lands while its executor builds a wait set (seen: a recorder or reference node still in
-        # _wait_for_ready_callbacks 10 s after the SIGINT, its bag unclosed); SIGTERM wakes it
-        # into the same clean shutdown. Then SIGABRT, whose faulthandler (run_node) logs where
-        # a node hangs, then SIGKILL.
+        # as ros2 launch does (sigterm_timeout): a second request, for a process that missed or
+        # ignores the first (the suite's own nodes flag both, node_main.flagged_signals, and exit
+        # TEARDOWN_TIMEOUT_S after a hung DDS teardown). Then SIGABRT, whose faulthandler
+        # (run_node) logs where a node hangs, then SIGKILL.
         for sig, grace in ((signal.SIGTERM, TERM_GRACE_S), (signal.SIGABRT, 2.0)):
             if proc.poll() is not None:
                 break
