@@ -122,6 +122,36 @@ def test_plant_and_reference_follow_sim_time_back(nodes, probe):
     assert nodes.log('diff_drive_sim').count('time jumped') == 1, nodes.log('diff_drive_sim')
 
 
+def test_a_stale_clock_after_a_jump_back_does_not_flood_the_reference(nodes, probe):
+    """A /clock of the old timeline taken after the node's clock jumped back (two readers of one
+    /clock: the node's and its time source's, in either order under load) must not publish the
+    reference up to the old time: one did, every sample from 5 s to 30 s at once, and a
+    subscriber's history held only old-timeline stamps."""
+    nodes.start(NodeSpec('nmr_sim', 'reference_trajectory', 'reference_trajectory',
+                         {'use_sim_time': True, 'trajectory': 'circle'}))
+    sim = SimTime(probe, 30.0, inputs=False)
+    probe.publisher(TwistStamped, 'cmd_vel')  # a controller for the reference to start for
+    reference = probe.subscribe(Odometry, 'reference', 5000)
+    probe.wait_for_subscribers(sim.clock)
+    probe.wait_until_matched(reference)
+    # up to the live edge: the start's burst (a second of samples behind the clock) all taken
+    assert probe.collect(reference, lambda ms: bool(ms) and stamp_s(ms[-1]) > sim.now_ns * NS - 0.03,
+                         every=sim.tick, period=0.005)
+    stale_ns = sim.now_ns
+    sim.jump_to(5.0)
+    sim.tick()
+    assert wait_for_log(nodes, 'reference_trajectory', 'samples restart at', probe=probe)
+    sim.clock.publish(Clock(clock=conv.ns_to_stamp(stale_ns)))  # the old timeline's tick, late
+
+    def new_timeline(ms):
+        return [stamp_s(m) for m in ms if stamp_s(m) < 29.0]   # (the old one's last samples come on too)
+    assert probe.collect(reference, lambda ms: len(new_timeline(ms)) > 20, every=sim.tick, period=0.005)
+    probe.spin_for(0.5)  # what was published by then has arrived
+    stamps = new_timeline(reference.messages)
+    assert max(stamps) < sim.now_ns * NS + 0.1, (min(stamps), max(stamps), len(stamps))
+    assert stamps == sorted(stamps) and min(stamps) == pytest.approx(5.0, abs=0.1)
+
+
 def test_lockstep_loop_survives_a_restarted_simulator(nodes):
     """The plant exits and a new one starts at sim time 0: the running controller and
     reference follow it, and the second run completes too."""

@@ -184,7 +184,14 @@ class ReferenceNode(Node):
         if self._next_k == 0 and self._pub.get_subscription_count() < self._wait_for:
             self._waiting(f'{self._wait_for} subscribers of reference (have {self._pub.get_subscription_count()})')
             return
-        self._publish_until(conv.stamp_to_ns(msg.clock))
+        stamp, now = conv.stamp_to_ns(msg.clock), self.get_clock().now().nanoseconds
+        if now and stamp - now > self._skip_ns:
+            # a /clock of the old timeline taken after the node's clock (its own /clock reader)
+            # jumped back, or a jump ahead it has not made yet (_on_time_jump will): seen on a
+            # loaded machine, one stale tick published every sample from the jump's target to
+            # the old time at once, and none of the new timeline for the next 25 s
+            return
+        self._publish_until(stamp)
 
     def _on_start(self, request, response):
         if self._origin_ns is None:
