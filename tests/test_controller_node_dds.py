@@ -183,9 +183,11 @@ def test_killed_controller_stops_the_robot_within_cmd_vel_timeout(nodes, probe):
     assert stamp_s(stop) - last_cmd > cmd_timeout
     # and within the timeout + one plant period + a load margin of the kill
     assert lag < cmd_timeout + 1.0 / rate + 0.45  # unloaded: -0.03..+0.01 s
-    probe.spin_for(0.2)
-    last = truth.since(time.monotonic() - 0.15)
-    assert len(last) >= 5 and all(m.twist.twist.linear.x == 0.0 for m in last)  # 100 Hz: ~15
+    # and stays stopped: the next 10 samples by stamp (not by arrival: a loaded probe takes them in bursts)
+    def after_stop(ms):
+        return [m for m in ms if stamp_s(m) > stamp_s(stop)]
+    assert probe.collect(truth, lambda ms: len(after_stop(ms)) >= 10, timeout=10.0)
+    assert all(m.twist.twist.linear.x == 0.0 for m in after_stop(truth.messages))
     assert nodes.processes['diff_drive_sim'].poll() is None  # the plant runs on, stopped
 
 

@@ -96,6 +96,22 @@ def playback_events(messages: Iterable[RawMessage], start_ns: int, clock_hz: flo
             state['tick'] += period_ns
 
 
+def logged_late_ns(bag: str, topics: Sequence[str]) -> int:
+    """The longest a message of the stamped ``topics`` was logged after its header stamp (ns, >= 0;
+    zero stamps left out): the reorder window that puts all of them in stamp order.
+
+    A recorder that fell behind (a loaded machine) logged a reference 0.54 s of sim time after
+    its stamp; a fixed 0.5 s window then published the odom of that stamp first, and a lockstep
+    replay waited for an answer that needed the reference still held back.
+    """
+    late = 0
+    for msg in iter_raw(bag, topics):
+        stamp = header_stamp_ns(msg.data)
+        if stamp:
+            late = max(late, msg.timestamp_ns - stamp)
+    return late
+
+
 def make_schedule(timing: str, ahead_ns: Dict[str, int], stamped: Iterable[str]) -> Callable[[RawMessage], int]:
     """Bag time at which to publish a message: log time or header stamp, minus its topic's lead."""
     stamped = set(stamped)
@@ -175,7 +191,7 @@ class PlayOptions:
     wait_timeout: float = 30.0
     timing: str = 'log'
     ahead_ns: Dict[str, int] = field(default_factory=dict)
-    window_s: float = 0.5
+    window_s: Optional[float] = None   # None: the bag's own (``logged_late_ns``)
     lockstep: Optional[Tuple[str, str, str]] = None
     lockstep_timeout: float = 10.0
     start_paused: bool = False
@@ -406,10 +422,11 @@ def play(node, bag: str, topics: Dict[str, TopicInfo], remaps: Dict[str, str], o
     try:
         if opts.wait_for > 0:
             player.wait_for_subscribers(opts.wait_for, opts.wait_timeout, ok)
-        schedule = make_schedule(opts.timing, opts.ahead_ns,
-                                 [t for t, i in topics.items() if has_header(i.msgtype)])
-        window_ns = max([0, *opts.ahead_ns.values()]) + (
-            int(opts.window_s * NS_PER_S) if opts.timing == 'header' else 0)
+        stamped = [t for t, i in topics.items() if has_header(i.msgtype)]
+        schedule = make_schedule(opts.timing, opts.ahead_ns, stamped)
+        window_ns = max([0, *opts.ahead_ns.values()])
+        if opts.timing == 'header':
+            window_ns += logged_late_ns(bag, stamped) if opts.window_s is None else int(opts.window_s * NS_PER_S)
         published = 0
         first, delay = start_ns, opts.delay_s
         while ok():
@@ -496,8 +513,9 @@ def _parser() -> argparse.ArgumentParser:
                              '(the order the recorded nodes computed in, independent of recording jitter)')
     parser.add_argument('--publish-ahead', action='append', default=[], metavar='TOPIC:S',
                         help='publish TOPIC S seconds early, e.g. a reference known ahead (repeatable)')
-    parser.add_argument('--reorder-window', type=float, default=0.5, metavar='S',
-                        help='with --timing header: largest stamp/log-time difference to reorder')
+    parser.add_argument('--reorder-window', type=float, default=None, metavar='S',
+                        help='with --timing header: largest stamp/log-time difference to reorder (default: '
+                             "the bag's own, found in one pass before playing)")
     parser.add_argument('--lockstep', metavar='STATE:ANSWER',
                         help='after each STATE message (e.g. odom) wait for an ANSWER (e.g. cmd_vel) of its '
                              'stamp, as fast as the answers come: a lockstep node replayed independent of load')

@@ -18,7 +18,7 @@ from nmr_msgs_util.bag_io import TYPESTORE, BagError, read_messages
 from nmr_msgs_util.errors import NmrError
 from nmr_msgs_util.mcap_bag import RawMessage, SplitBagWriter, iter_raw
 from nmr_msgs_util.metrics import missed_steps, settling_time
-from nmr_msgs_util.play import ClockTick, header_stamp_ns, make_schedule, parse_ahead, parse_remaps, playback_events
+from nmr_msgs_util.play import ClockTick, header_stamp_ns, logged_late_ns, make_schedule, parse_ahead, parse_remaps, playback_events
 from nmr_msgs_util.recover import recover
 from nmr_msgs_util import report
 
@@ -88,6 +88,32 @@ def test_header_timing_and_publish_ahead_restore_the_computation_order():
     # log timing keeps the recorded order
     plain = [m.topic for _, m in playback_events(msgs, 0)]
     assert plain == ['/odom', '/reference', '/odom', '/reference']
+
+
+def test_the_default_reorder_window_is_the_bags_own_lag(tmp_path):
+    """A recorder that fell behind logged one reference 0.6 s of bag time after its stamp (0.5 s
+    was the fixed window, too short): in header timing it is still played before the state of
+    its stamp, which a lockstep replay's controller needs it for."""
+    late = {50}   # the step whose reference was logged late
+    w = SplitBagWriter(tmp_path / 'bag')
+    for topic in ('/odom', '/reference'):
+        w.add_topic(topic, ODOM)
+    messages = []
+    for k in range(200):
+        ns = k * 10_000_000
+        messages.append(('/odom', ns, _odom(ns, 0, 0, 0)))
+        messages.append(('/reference', ns + (600_000_000 if k in late else 1_000_000), _odom(ns, 0, 0, 0)))
+    for topic, log_ns, data in sorted(messages, key=lambda m: m[1]):
+        w.write(topic, log_ns, data)
+    w.close()
+    bag = str(tmp_path / 'bag')
+    window = logged_late_ns(bag, ['/odom', '/reference'])
+    assert window == 600_000_000
+    schedule = make_schedule('header', parse_ahead(['reference:0.002']), ['/odom', '/reference'])
+    for window_ns, in_order in ((window + 2_000_000, True), (500_000_000, False)):
+        order = [(header_stamp_ns(m.data), m.topic) for _, m in
+                 playback_events(iter_raw(bag), 0, schedule=schedule, window_ns=window_ns)]
+        assert (order == sorted(order, key=lambda o: (o[0], o[1] != '/reference'))) is in_order, window_ns
 
 
 def test_play_argument_parsers_reject_malformed_input():
