@@ -9,7 +9,8 @@ The watchdog is a POSIX timer instead, whose notification thread glibc starts ou
 Python and which calls ``_exit(code)`` itself: ``SIGEV_THREAD`` hands the timer's
 ``sigval`` (here: the exit code) to the function as its one argument.
 ``faulthandler`` (also GIL-free) first writes every Python thread's stack to stderr,
-so the log says where the process hung.
+so the log says where the process hung. POSIX timers as glibc has them: Linux, where
+ROS 2 Jazzy's Tier 1 and the suite's process groups and signals are.
 """
 from __future__ import annotations
 
