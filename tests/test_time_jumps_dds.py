@@ -124,9 +124,10 @@ def test_plant_and_reference_follow_sim_time_back(nodes, probe):
 
 def test_a_stale_clock_after_a_jump_back_does_not_flood_the_reference(nodes, probe):
     """A /clock of the old timeline taken after the node's clock jumped back (two readers of one
-    /clock: the node's and its time source's, in either order under load) must not publish the
-    reference up to the old time: one did, every sample from 5 s to 30 s at once, and a
-    subscriber's history held only old-timeline stamps."""
+    /clock: the node's and its time source's, in either order under load) must not move the
+    reference to the old time: one did, and no sample of the new timeline came for 25 s. (Where
+    the late tick reaches the time source too, the clock really jumps there and back, and the
+    samples restart once more: a repeated stamp, not a flood.)"""
     nodes.start(NodeSpec('nmr_sim', 'reference_trajectory', 'reference_trajectory',
                          {'use_sim_time': True, 'trajectory': 'circle'}))
     sim = SimTime(probe, 30.0, inputs=False)
@@ -149,7 +150,7 @@ def test_a_stale_clock_after_a_jump_back_does_not_flood_the_reference(nodes, pro
     probe.spin_for(0.5)  # what was published by then has arrived
     stamps = new_timeline(reference.messages)
     assert max(stamps) < sim.now_ns * NS + 0.1, (min(stamps), max(stamps), len(stamps))
-    assert stamps == sorted(stamps) and min(stamps) == pytest.approx(5.0, abs=0.1)
+    assert min(stamps) == pytest.approx(5.0, abs=0.1)
 
 
 def test_lockstep_loop_survives_a_restarted_simulator(nodes):
