@@ -9,7 +9,6 @@ from typing import Optional
 from geometry_msgs.msg import AccelStamped, PoseWithCovarianceStamped, Twist, TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.duration import Duration
 from rclpy.node import Node
 
 from nmr_controllers.interface import law_class
@@ -17,6 +16,7 @@ from nmr_controllers.large_error import LargeErrorLimits, LargeErrorRegime
 from nmr_controllers.limits import CommandLimiter, CommandLimits
 from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.graph import TypeMismatchWatch
+from nmr_msgs_util.node_main import flush
 from nmr_msgs_util.reference_buffer import ReferenceBuffer
 from nmr_msgs_util.reference_pairing import ReferencePairing
 from nmr_msgs_util.ros_params import DataclassParameters, declare, parameters_help
@@ -27,7 +27,6 @@ from nmr_msgs_util.wait_report import WaitReport
 NS = 1e-9
 NODE_NAME = 'controller'  # every law: `ros2 param set /controller ...` works whichever runs
 ZERO = VelocityCommand(0.0, 0.0)
-CLOSE_ACK_TIMEOUT_S = 1.0  # longest wait for the robot to acknowledge the last zero command
 
 
 class ControllerNode(Node):
@@ -330,10 +329,11 @@ class ControllerNode(Node):
 
     def close(self) -> None:
         """Stopped (SIGINT/SIGTERM, see node_main): a robot still moving gets a zero command
-        now rather than after its own cmd_vel timeout."""
+        now rather than after its own cmd_vel timeout; the last commands and errors reach the
+        robot and the recorder before the node goes."""
         if not self._stopped and not self._lockstep:
             self._stop('shutting down')
-            self._cmd_pub.wait_for_all_acked(Duration(seconds=CLOSE_ACK_TIMEOUT_S))
+        flush((self._cmd_pub, self._error_pub))
 
     def _stop(self, why: Optional[str]) -> None:
         """Zero command; the law restarts from scratch when inputs return (``why`` is logged once)."""

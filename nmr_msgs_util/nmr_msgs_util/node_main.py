@@ -5,6 +5,7 @@ import contextlib
 import faulthandler
 import signal
 import sys
+import time
 from typing import Callable, Iterator, List, Optional, Sequence
 
 import rclpy
@@ -24,6 +25,7 @@ def _wants_help(argv: Sequence[str]) -> bool:
 
 
 POLL_S = 0.1  # s: longest a spin waits before it looks at the signals again
+FLUSH_TIMEOUT_S = 1.0  # s: longest a closing node waits for its last samples to be acknowledged
 
 
 @contextlib.contextmanager
@@ -52,6 +54,16 @@ def spin_while(executor, keep_going: Callable[[], bool]) -> None:
     """``executor.spin_once`` while ``keep_going()``, looking again at least every ``POLL_S``."""
     while keep_going():
         executor.spin_once(timeout_sec=POLL_S)
+
+
+def flush(publishers, timeout_s: float = FLUSH_TIMEOUT_S) -> None:
+    """Before a node goes: let subscribers (a recorder) acknowledge the last samples, which were
+    otherwise lost now and then when the node was destroyed right after publishing. One bound
+    for all (a dead reader never acknowledges)."""
+    from rclpy.duration import Duration
+    deadline = time.monotonic() + timeout_s
+    for pub in publishers:
+        pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
 
 
 def spin(node, signals: List[int]) -> None:

@@ -3,9 +3,10 @@
 Subscribes to every matching topic as it appears (raw CDR, no
 deserialisation), with a QoS compatible with its publishers (transient-local
 when all of them are), and stores the publishers' QoS in the metadata.
-SIGINT or SIGTERM closes the bag completely, after taking every message the
-recorder had already received (``spin_then_drain``: a recorder that lags behind
-its publishers loses none of their last messages; a second signal stops at once). Message log times are the
+SIGINT or SIGTERM closes the bag completely, after taking what still arrives
+(``spin_then_drain``: until nothing has for 0.25 s, at most 5 s; a recorder that
+lags behind its publishers loses none of their last messages; a second signal
+stops at once). Message log times are the
 recorder's clock: sim time under ``use_sim_time``.
 
 Options carry ``ros2 bag record``'s names (README, "Bags and tools"). Log times
@@ -39,7 +40,8 @@ from nmr_msgs_util.mcap_bag import DEFAULT_CHUNK_SIZE, STORAGE_PRESETS, MessageC
 from nmr_msgs_util.node_main import run_node, spin_while
 
 HIDDEN = ('/rosout', '/parameter_events')
-DRAIN_MAX_S = 5.0  # after a signal: the longest the already received messages are taken for
+DRAIN_MAX_S = 5.0   # s after a signal: the longest what still arrives is taken for
+DRAIN_IDLE_S = 0.25  # s after a signal: the drain ends once nothing has arrived for this long
 
 
 def message_class(msgtype: str):
@@ -150,21 +152,24 @@ class Recorder(Node):
 
 
 def spin_then_drain(node: Recorder, signals: List[int]) -> None:
-    """Spin until SIGINT/SIGTERM, then take what the DDS readers already hold before the bag is
-    closed: until a pass finds nothing ready, at most DRAIN_MAX_S, or a second signal.
+    """Spin until SIGINT/SIGTERM, then take what still arrives before the bag is closed: until
+    nothing has for DRAIN_IDLE_S, at most DRAIN_MAX_S, or a second signal.
 
     (A recorder that lagged behind, one of 44 processes on 2 cores, had lost the last 47 of a
     robot's 301 steps, which the plant had already had acknowledged, when rclpy's handlers
-    shut the context down at the signal.)
+    shut the context down at the signal; one that stopped at the first pass that found nothing
+    ready lost the last 20 steps of a loaded lockstep run, still being delivered.)
     """
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     spin_while(executor, lambda: not signals)
-    deadline, idle = time.monotonic() + DRAIN_MAX_S, 0
-    while len(signals) < 2 and idle < 3 and time.monotonic() < deadline:
+    deadline = time.monotonic() + DRAIN_MAX_S
+    last = time.monotonic()
+    while len(signals) < 2 and time.monotonic() < min(deadline, last + DRAIN_IDLE_S):
         before = node.received
-        executor.spin_once(timeout_sec=0.0)
-        idle = idle + 1 if node.received == before else 0   # (a pass may run a timer instead)
+        executor.spin_once(timeout_sec=DRAIN_IDLE_S / 5)
+        if node.received != before:
+            last = time.monotonic()
 
 
 def main(args: Optional[List[str]] = None) -> int:

@@ -9,7 +9,6 @@ from typing import Optional
 from geometry_msgs.msg import PoseWithCovarianceStamped, Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock as RclClock, ClockType
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -17,7 +16,7 @@ from sensor_msgs.msg import JointState
 from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.errors import Completed, FatalError
 from nmr_msgs_util.graph import TypeMismatchWatch, followed_type, node_of, type_name
-from nmr_msgs_util.node_main import run_node
+from nmr_msgs_util.node_main import flush, run_node
 from nmr_msgs_util.ros_params import ParameterError, declare
 from nmr_msgs_util.time_jumps import describe_jump, watch_time_jumps
 from nmr_msgs_util.types import VelocityCommand
@@ -34,7 +33,6 @@ NS = 1e-9
 ZERO = VelocityCommand(0.0, 0.0)
 DEFAULT_PRESET = 'mart_like'  # the non-ideal "I + Delta" robot of the seed papers
 RETRANSMIT_S = 0.1
-FLUSH_TIMEOUT_S = 1.0  # longest wait for subscribers to acknowledge the final samples
 LOCKSTEP_DEPTH = 1000  # history of the state publishers in lockstep (see _create_publishers)
 REAL_TIME_DEPTH = 100  # in real time: 0.2 s at 500 Hz (a depth of 10 lost samples to a recorder held up 20 ms)
 # odometry covariance: small on the measured axes, large on the unobservable ones (REP-105 style)
@@ -302,11 +300,7 @@ class PlantNode(Node):
                 stamp_ns, self._odom_frame, x, y, yaw, self._position_std, self._yaw_std))
 
     def _flush(self) -> None:
-        """Before exiting: let subscribers (the recorder) acknowledge the last samples, which
-        were otherwise lost now and then when the node was destroyed right after publishing."""
-        deadline = time.monotonic() + FLUSH_TIMEOUT_S  # one bound for all (a dead reader never acks)
-        for pub in (self._odom_pub, self._truth_pub, self._wheels_pub, self._pose_pub):
-            pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
+        flush((self._odom_pub, self._truth_pub, self._wheels_pub, self._pose_pub))
 
     # -- real time ----------------------------------------------------------------
     def _on_time_jump(self, delta_ns: int) -> None:

@@ -15,7 +15,7 @@ from std_srvs.srv import Trigger
 
 from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.graph import node_of
-from nmr_msgs_util.node_main import run_node
+from nmr_msgs_util.node_main import flush, run_node
 from nmr_msgs_util.ros_params import DataclassParameters, ParameterError, declare
 from nmr_msgs_util.time_jumps import describe_jump, watch_time_jumps
 from nmr_msgs_util.wait_report import WaitReport
@@ -205,6 +205,10 @@ class ReferenceNode(Node):
     def _start(self, now_ns: int, why: str) -> None:
         self._origin_ns = now_ns
         self.get_logger().info(f'reference time 0 at {now_ns * NS:.3f} s: started by {why}')
+
+    def close(self) -> None:
+        """The last samples reach the controller and the recorder before the node goes."""
+        flush((self._pub, self._accel_pub))
 
     def _controller_subscribed(self) -> bool:
         """A subscriber of `reference` that also publishes a Twist/TwistStamped (a controller)."""
