@@ -66,11 +66,13 @@ def flush(publishers, timeout_s: float = FLUSH_TIMEOUT_S) -> None:
         pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
 
 
-def spin(node, signals: List[int]) -> None:
-    """The default body of ``run``: spin until SIGINT/SIGTERM."""
+def spin(node, signals: List[int], done: Callable[[], bool] = lambda: False) -> SingleThreadedExecutor:
+    """The default body of ``run``: spin until SIGINT/SIGTERM (or ``done()``); the executor, for
+    what a body does after (a recorder's drain, a robot's last samples)."""
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    spin_while(executor, lambda: not signals)
+    spin_while(executor, lambda: not (signals or done()))
+    return executor
 
 
 def run_node(node_class: Callable[..., 'rclpy.node.Node'], args: Optional[Sequence[str]] = None,

@@ -29,7 +29,6 @@ import time
 from typing import List, Optional, Sequence
 
 from rclpy.clock import Clock, ClockType
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -37,7 +36,7 @@ from rclpy.serialization import serialize_message
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
 from nmr_msgs_util.mcap_bag import DEFAULT_CHUNK_SIZE, STORAGE_PRESETS, MessageCache, SplitBagWriter
-from nmr_msgs_util.node_main import run_node, spin_while
+from nmr_msgs_util.node_main import run_node, spin
 
 HIDDEN = ('/rosout', '/parameter_events')
 DRAIN_MAX_S = 5.0   # s after a signal: the longest what still arrives is taken for
@@ -160,9 +159,7 @@ def spin_then_drain(node: Recorder, signals: List[int]) -> None:
     shut the context down at the signal; one that stopped at the first pass that found nothing
     ready lost the last 20 steps of a loaded lockstep run, still being delivered.)
     """
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    spin_while(executor, lambda: not signals)
+    executor = spin(node, signals)
     deadline = time.monotonic() + DRAIN_MAX_S
     last = time.monotonic()
     while len(signals) < 2 and time.monotonic() < min(deadline, last + DRAIN_IDLE_S):

@@ -27,12 +27,11 @@ from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
-from rclpy.executors import SingleThreadedExecutor
 
 from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.errors import FatalError, NmrError
 from nmr_msgs_util.graph import TypeMismatchWatch, node_of, type_name
-from nmr_msgs_util.node_main import run, spin_while
+from nmr_msgs_util.node_main import run, spin, spin_while
 from nmr_msgs_util.record import Recorder
 from nmr_msgs_util.types import VelocityCommand
 from nmr_msgs_util.wait_report import WaitReport
@@ -209,9 +208,7 @@ class ExciteNode(Recorder):
 
 def _spin(node: ExciteNode, signals: List[int]) -> None:
     """Spin until the excitation ends or SIGINT/SIGTERM, stop the robot, take its last samples."""
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    spin_while(executor, lambda: not (signals or node.finished))
+    executor = spin(node, signals, lambda: node.finished)
     node.stop_robot('interrupted' if signals else 'excitation done')
     drain = time.monotonic() + DRAIN_S  # the robot's last samples, already on their way
     spin_while(executor, lambda: not signals and time.monotonic() < drain)
