@@ -12,7 +12,8 @@ Sections (each figure with a ratio against a baseline measured in the same run):
                      cluster's start-up
   lockstep DDS       plant + reference + geometric tracker + recorder as processes; steps/s from
                      the recorder's wall-clock log times, first to last step (start-up excluded)
-                     (baseline: the same closed loop on the cores, no DDS)
+                     (baseline: bench/minimal_pair.py, a plant publishing odom + /clock and a
+                     controller answering cmd_vel, measured before and after the chain)
   play pacing        arrival-gap spread of a 100 Hz topic live and played back from its bag
   real time          period jitter of ground_truth at 100 Hz, at the recorder (subscriber) and from
                      the header stamps (publisher); highest rate sustained without missed steps
@@ -45,6 +46,8 @@ from pathlib import Path
 
 import numpy as np
 
+import minimal_pair
+
 from nmr_controllers.interface import law_class, law_names
 from nmr_msgs_util.bag_io import read_messages
 from nmr_msgs_util.errors import NmrError
@@ -56,7 +59,7 @@ from nmr_sim.studies.fleet import OWN_SERVER, SIMPLE, cross_talk_problems, run_f
 from nmr_sim.studies.sweep import main as sweep_main
 from nmr_sim.plant import PRESETS, DiffDrivePlant, params_from_preset
 from nmr_sim.reference import make_reference
-from nmr_sim.studies.process_runner import NodeSpec, ProcessGroup, allocate_domain
+from nmr_sim.studies.process_runner import NodeSpec, ProcessGroup, allocate_domain, node_environment
 from nmr_sim.studies.scenario import Scenario
 from nmr_sim.studies.tune import build_parser as tune_parser, run as tune_run
 
@@ -257,25 +260,29 @@ def bench_tune(t: Table, work: Path, evaluations: int):
 # ---------------------------------------------------------------- DDS
 def bench_lockstep(t: Table, work: Path, quick: bool):
     duration = 20.0 if quick else 40.0
-    # baseline: the same closed loop (geometric, circle, paper_deadband) on the cores, no DDS
-    started = time.perf_counter()
-    run_closed_loop(law_class('geometric_tracker')(), DiffDrivePlant(params_from_preset('paper_deadband')),
-                    make_reference('circle'), 10.0)
-    core_rate = 1000 / (time.perf_counter() - started)
-    base = Scenario(controller='geometric_tracker', trajectory='circle', preset='paper_deadband',
-                    lockstep=True, rate=100.0, duration=duration)
+    # baseline: the minimal two-process pair (bench/minimal_pair.py), before and after the chain
     with allocate_domain() as domain:
+        env = {**os.environ, **node_environment(domain)}
+        floor = [minimal_pair.measure(2000 if quick else 4000, 'events', env)]
+        base = Scenario(controller='geometric_tracker', trajectory='circle', preset='paper_deadband',
+                        lockstep=True, rate=100.0, duration=duration)
         result = run_fleet(1, base, domain, work / 'lockstep', timeout=300.0)
         # a short run too: the CPU difference per step is the steady cost, start-up excluded
         short = run_fleet(1, dataclasses.replace(base, duration=duration / 4), domain, work / 'lockstep_short',
                           timeout=300.0)
+        floor.append(minimal_pair.measure(2000 if quick else 4000, 'events', env))
+        single = minimal_pair.measure(2000 if quick else 4000, 'single', env)
+    pair = float(np.mean(floor))
     r = result['robots'][0]['rate']
     steps = round(duration * 100) - round(duration / 4 * 100)
     long_cpu, short_cpu = result['robots'][0]['cpu_s'], short['robots'][0]['cpu_s']
     per_step = {name: (long_cpu[name] - short_cpu.get(name, 0.0)) / steps * 1e3 for name in long_cpu}
     chain = sum(v for name, v in per_step.items() if name != 'recorder')
-    t.add('lockstep DDS', f'1 robot, {r["messages"]} steps, 4 processes', r['steps_per_s'], 'steps/s',
-          r['steps_per_s'] / core_rate, 'core loop, no DDS', detail=r)
+    t.add('lockstep DDS', 'minimal pair (odom + clock / cmd_vel), EventsExecutor', pair, 'steps/s', None,
+          f'runs before and after the chain: {floor[0]:.0f}, {floor[1]:.0f}')
+    t.add('lockstep DDS', '  the same pair, SingleThreadedExecutor', single, 'steps/s', single / pair, 'pair, events')
+    t.add('lockstep DDS', f'1 robot, {r["messages"]} steps, 4 processes, every step recorded', r['steps_per_s'],
+          'steps/s', r['steps_per_s'] / pair, 'minimal pair', detail=r)
     t.add('lockstep DDS', '  x real time (100 Hz control)', r['steps_per_s'] / 100.0, 'x', None, '')
     for name, v in per_step.items():
         t.add('lockstep DDS', f'  CPU per step: {name}', v, 'ms', None, '', detail=per_step)

@@ -4,6 +4,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 
 import pytest
@@ -38,20 +39,25 @@ class Node(rclpy.node.Node):
 def signal_mid_spin(sig):
     """A body that sends itself ``sig`` once it spins, then spins as the default body does."""
     def body(node, signals):
-        node.create_timer(0.05, lambda: os.kill(os.getpid(), sig))
+        # a wall-clock thread: a sim-time node's timer never fires without /clock
+        threading.Timer(0.05, os.kill, (os.getpid(), sig)).start()
         started = time.monotonic()
-        spin(node, signals)
+        node.executor_kind = type(spin(node, signals)).__name__
         assert time.monotonic() - started < 1.0  # seen within POLL_S, not missed
         node.spun = signals[:]
         node.context_ok_after_signal = rclpy.ok()
     return body
 
 
+@pytest.mark.parametrize('sim_time, executor', [(False, 'SingleThreadedExecutor'), (True, 'EventsExecutor')])
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
-def test_a_signal_ends_the_spin_with_the_context_still_valid(sig):
+def test_a_signal_ends_the_spin_with_the_context_still_valid(sig, sim_time, executor):
+    """Both executors of node_main.spin: the lockstep (sim-time) nodes' and the real-time ones'."""
     handlers_before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
-    assert run(ARGV, Node, signal_mid_spin(sig)) == 0
+    argv = ARGV + ['-p', f'use_sim_time:={str(sim_time).lower()}']
+    assert run(argv, Node, signal_mid_spin(sig)) == 0
     node = Node.made[-1]
+    assert node.executor_kind == executor
     assert node.spun == [sig] and node.closed == 1
     assert node.context_ok_after_signal  # close() can still publish: a last zero command, a bag's backlog
     assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == handlers_before

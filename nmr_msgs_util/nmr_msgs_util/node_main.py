@@ -9,7 +9,8 @@ import time
 from typing import Callable, Iterator, List, Optional, Sequence
 
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
+from rclpy.executors import Executor, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 
 from nmr_msgs_util.errors import Completed, NmrError, one_line
@@ -66,10 +67,25 @@ def flush(publishers, timeout_s: float = FLUSH_TIMEOUT_S) -> None:
         pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
 
 
-def spin(node, signals: List[int], done: Callable[[], bool] = lambda: False) -> SingleThreadedExecutor:
+def executor_for(node) -> Executor:
+    """rclpy's EventsExecutor for a node on sim time, its SingleThreadedExecutor otherwise.
+
+    A lockstep step costs each node several wake-ups (its inputs, /clock); the events
+    executor takes each from a C++ queue instead of building a wait set of every entity
+    (parameter services included) per pass, and the lockstep chain ran 2x as many steps per
+    second with it (bench: lockstep DDS). Real time keeps the default executor: rclpy
+    7.1.6's EventsExecutor failed ("invalid allocator") when the real-time plant replaced
+    its cmd_vel subscription by one of the type its publishers use, inside a callback.
+    """
+    if node.get_parameter('use_sim_time').value:
+        return EventsExecutor(context=node.context)
+    return SingleThreadedExecutor(context=node.context)
+
+
+def spin(node, signals: List[int], done: Callable[[], bool] = lambda: False) -> Executor:
     """The default body of ``run``: spin until SIGINT/SIGTERM (or ``done()``); the executor, for
     what a body does after (a recorder's drain, a robot's last samples)."""
-    executor = SingleThreadedExecutor()
+    executor = executor_for(node)
     executor.add_node(node)
     spin_while(executor, lambda: not (signals or done()))
     return executor
