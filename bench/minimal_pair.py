@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import argparse
 import os
-import subprocess
+import signal
 import sys
 import tempfile
 import time
@@ -106,24 +106,22 @@ def _controller(kind: str) -> None:
 
 def measure(steps: int, kind: str, env) -> float:
     """Steps/s of the pair on ``env`` (a ROS_DOMAIN_ID of its own, localhost-only discovery)."""
+    from nmr_sim.studies.process_runner import reap, signal_group, spawn
     me = [sys.executable, str(Path(__file__).resolve())]
-    with tempfile.TemporaryFile() as log:
-        controller = subprocess.Popen(me + ['--role', 'controller', '--executor', kind], env=env,
-                                      stdout=log, stderr=subprocess.STDOUT)
+    with tempfile.TemporaryDirectory() as logs:
+        controller = spawn(me + ['--role', 'controller', '--executor', kind], env, Path(logs) / 'controller.log')
         try:
-            out = subprocess.run(me + ['--role', 'plant', '--steps', str(steps), '--executor', kind], env=env,
-                                 capture_output=True, text=True, timeout=180.0)
+            plant = spawn(me + ['--role', 'plant', '--steps', str(steps), '--executor', kind], env,
+                          Path(logs) / 'plant.log')
+            reap(plant, 180.0)
         finally:
-            controller.send_signal(2)
-            try:
-                controller.wait(10.0)
-            except subprocess.TimeoutExpired:
-                controller.kill()
-                controller.wait()
-    for line in out.stdout.splitlines():
+            signal_group(controller, signal.SIGINT)
+            reap(controller, 10.0)
+        out = (Path(logs) / 'plant.log').read_text()
+    for line in out.splitlines():
         if line.startswith('steps_per_s '):
             return float(line.split()[1])
-    raise RuntimeError(f'minimal pair printed no rate: {out.stdout[-500:]} {out.stderr[-1500:]}')
+    raise RuntimeError(f'minimal pair printed no rate: {out[-1500:]}')
 
 
 def main(argv=None) -> int:

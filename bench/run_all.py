@@ -263,15 +263,16 @@ def bench_lockstep(t: Table, work: Path, quick: bool):
     # baseline: the minimal two-process pair (bench/minimal_pair.py), before and after the chain
     with allocate_domain() as domain:
         env = {**os.environ, **node_environment(domain)}
-        floor = [minimal_pair.measure(2000 if quick else 4000, 'events', env)]
+        pair_steps = 2000 if quick else 4000
+        floor = [minimal_pair.measure(pair_steps, 'events', env)]
         base = Scenario(controller='geometric_tracker', trajectory='circle', preset='paper_deadband',
                         lockstep=True, rate=100.0, duration=duration)
         result = run_fleet(1, base, domain, work / 'lockstep', timeout=300.0)
         # a short run too: the CPU difference per step is the steady cost, start-up excluded
         short = run_fleet(1, dataclasses.replace(base, duration=duration / 4), domain, work / 'lockstep_short',
                           timeout=300.0)
-        floor.append(minimal_pair.measure(2000 if quick else 4000, 'events', env))
-        single = minimal_pair.measure(2000 if quick else 4000, 'single', env)
+        floor.append(minimal_pair.measure(pair_steps, 'events', env))
+        single = minimal_pair.measure(pair_steps, 'single', env)
     pair = float(np.mean(floor))
     r = result['robots'][0]['rate']
     steps = round(duration * 100) - round(duration / 4 * 100)

@@ -9,6 +9,7 @@ import time
 from typing import Callable, Iterator, List, Optional, Sequence
 
 import rclpy
+from rclpy.duration import Duration
 from rclpy.executors import Executor, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
@@ -61,7 +62,6 @@ def flush(publishers, timeout_s: float = FLUSH_TIMEOUT_S) -> None:
     """Before a node goes: let subscribers (a recorder) acknowledge the last samples, which were
     otherwise lost now and then when the node was destroyed right after publishing. One bound
     for all (a dead reader never acknowledges)."""
-    from rclpy.duration import Duration
     deadline = time.monotonic() + timeout_s
     for pub in publishers:
         pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
