@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from rosbags.interfaces import QosDurability
 from rosbags.rosbag2 import Reader
 
 from nmr_msgs_util.metrics import tracking_metrics
@@ -38,8 +39,14 @@ def test_real_time_circle_converges_to_the_closed_form_steady_state(closed_loop)
 
 
 def test_lockstep_run_matches_the_closed_form_and_records_every_step(closed_loop):
-    run, codes, _ = closed_loop(trajectory='circle', preset='paper_deadband', duration=15.0, lockstep=True)
+    run, codes, bag = closed_loop(trajectory='circle', preset='paper_deadband', duration=15.0, lockstep=True)
     assert set(codes.values()) == {0}, codes
+    # every recorded lockstep stream is transient-local (nmr_msgs_util.qos): a recorder that
+    # matched a writer late still gets its first samples
+    with Reader(bag) as reader:
+        durability = {c.topic: {q.durability for q in c.ext.offered_qos_profiles} for c in reader.connections}
+    streams = ('/odom', '/ground_truth', '/wheel_states', '/cmd_vel', '/tracking_error', '/reference')
+    assert all(durability[t] == {QosDurability.TRANSIENT_LOCAL} for t in streams), durability
     # one state per 10 ms step from 0 to 15 s, a command for each, no gaps (the
     # controller may also answer the final state before the plant exits)
     steps = np.round(np.arange(1501) * 0.01, 6)

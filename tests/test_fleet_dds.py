@@ -194,6 +194,17 @@ def test_a_simple_participant_sees_nothing_of_the_servers_clients(domain_id, tmp
                 assert len(heard) > 50 and client.node.count_publishers('ground_truth') == 1
 
 
+def assert_every_step_recorded(robot, steps: int) -> None:
+    """Every step of the robot's lockstep run is in its own bag, from each of its nodes. (The
+    recorder is not in the chain: loaded, it falls behind, and it matched some writers after
+    their first samples; a 44-process run lost the first 42 of tracking_error.)"""
+    counts = robot['messages']
+    for topic in ('odom', 'ground_truth', 'wheel_states', 'cmd_vel', 'tracking_error'):
+        assert counts[topic] == steps, (robot['namespace'], counts)
+    assert counts['pose_measurement'] == steps - 1, (robot['namespace'], counts)  # none with the last state
+    assert counts['reference'] == counts['reference_accel'] >= steps, (robot['namespace'], counts)
+
+
 def test_three_lockstep_robots_through_the_fleets_discovery_server(domain_id, tmp_path):
     base = Scenario(controller='geometric_tracker', trajectory='circle', preset='paper_deadband',
                     lockstep=True, duration=6.0)
@@ -216,9 +227,7 @@ def test_three_lockstep_robots_through_the_fleets_discovery_server(domain_id, tm
     assert cross_talk_problems(result) == []
     for k, robot in enumerate(result['robots'], 1):
         assert set(robot['exit_codes'].values()) == {0}, robot['exit_codes']
-        # its own clock's steps, recorded in its own bag (a recorder that falls behind on a
-        # loaded machine loses a few samples: it is not in the lockstep chain)
-        assert 0.95 * 601 <= robot['ground_truth_steps'] <= 601
+        assert_every_step_recorded(robot, 601)
         lo, hi = robot['x_range']
         assert (k - 1) * 5.0 - 1.5 < lo < hi < (k - 1) * 5.0 + 1.5
     assert result['per_robot_steps_per_s_min'] > 5
@@ -243,7 +252,7 @@ def test_eleven_robots_past_the_32_participant_discovery_limit(domain_id, tmp_pa
         # every node did its work: no error exit (a negative code is our own signal, for a
         # node that hung in Fast DDS's teardown after its bag was closed or its run done)
         assert all(code <= 0 for code in robot['exit_codes'].values()), robot['exit_codes']
-        assert 0.95 * expected <= robot['ground_truth_steps'] <= expected, (k, robot['ground_truth_steps'])
+        assert_every_step_recorded(robot, expected)
         lo, hi = robot['x_range']
         assert (k - 1) * 5.0 - 1.5 < lo <= hi < (k - 1) * 5.0 + 1.5
     assert result['per_robot_steps_per_s_min'] > 2

@@ -1,6 +1,7 @@
 """node_main.run: how a node's spin ends becomes its exit code (in this process, on the
 test's own domain, localhost-only discovery)."""
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -105,3 +106,52 @@ def test_the_exit_timer_is_disarmed_when_the_block_ends():
                            'with exit_after(0.3, 3):\n    pass\ntime.sleep(1.0)\nprint("still here")'],
                           capture_output=True, text=True, timeout=30)
     assert (done.returncode, done.stdout.strip(), done.stderr) == (0, 'still here', '')
+
+
+LISTENER = r"""
+import rclpy
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from std_msgs.msg import String
+rclpy.init()
+node = rclpy.create_node('flush_listener')
+# transient-local, as the recorder: a sample sent before this side matched the writer still arrives
+qos = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+node.create_subscription(String, 'flush_probe', lambda m: print(m.data, flush=True), qos)
+rclpy.spin(node)
+"""
+
+
+def _line(stream, timeout: float = 20.0) -> str:
+    ready, _, _ = select.select([stream], [], [], timeout)
+    return stream.readline().strip() if ready else '(nothing within the timeout)'
+
+
+def test_flush_waits_for_the_acknowledgement_and_names_what_is_unacknowledged(capfd):
+    """A subscriber that cannot acknowledge (a stopped process: a recorder starved of CPU)
+    holds flush for its bound, which then warns and says False; once it runs again it does."""
+    from std_msgs.msg import String
+    from nmr_msgs_util.node_main import flush
+    from nmr_msgs_util.qos import stream_qos
+    listener = subprocess.Popen([sys.executable, '-c', LISTENER], stdout=subprocess.PIPE, text=True)
+    rclpy.init()
+    try:
+        node = rclpy.create_node('flusher', namespace='/node_main_test')
+        pub = node.create_publisher(String, '/flush_probe', stream_qos(True, 10))
+        deadline = time.monotonic() + 30.0
+        while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        pub.publish(String(data='first'))
+        assert flush(node, [pub], 20.0) and _line(listener.stdout) == 'first'
+        listener.send_signal(signal.SIGSTOP)
+        pub.publish(String(data='second'))
+        started = time.monotonic()
+        assert not flush(node, [pub], 0.5)
+        assert 0.5 <= time.monotonic() - started < 2.0
+        assert '/flush_probe: not every subscriber acknowledged' in capfd.readouterr().err
+        listener.send_signal(signal.SIGCONT)
+        assert flush(node, [pub], 20.0) and _line(listener.stdout) == 'second'
+        node.destroy_node()
+    finally:
+        rclpy.shutdown()
+        listener.kill()
+        listener.wait()

@@ -17,6 +17,7 @@ from nmr_controllers.limits import CommandLimiter, CommandLimits
 from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.graph import TypeMismatchWatch
 from nmr_msgs_util.node_main import flush
+from nmr_msgs_util.qos import stream_qos
 from nmr_msgs_util.reference_buffer import ReferenceBuffer
 from nmr_msgs_util.reference_pairing import ReferencePairing
 from nmr_msgs_util.ros_params import DataclassParameters, declare, parameters_help
@@ -146,13 +147,13 @@ class ControllerNode(Node):
         return rate
 
     def _create_interfaces(self) -> None:
-        # lockstep: a history deep enough for a recorder that lags behind (see plant_node)
-        depth = 1000 if self._lockstep else 10
+        # lockstep: every command and error reaches a recorder that lags behind or matches late
+        qos = stream_qos(self._lockstep, 10)
         cmd_type = TwistStamped if self._stamped else Twist
-        self._cmd_pub = self.create_publisher(cmd_type, 'cmd_vel', depth)
+        self._cmd_pub = self.create_publisher(cmd_type, 'cmd_vel', qos)
         self._cmd_types = TypeMismatchWatch(self, self._cmd_pub, cmd_type,
                                             f'set stamped_cmd_vel:={str(not self._stamped).lower()} on this node')
-        self._error_pub = self.create_publisher(Vector3Stamped, 'tracking_error', depth)
+        self._error_pub = self.create_publisher(Vector3Stamped, 'tracking_error', qos)
         if self._pose_only:
             self.create_subscription(PoseWithCovarianceStamped, 'pose_measurement', self._on_pose, 10)
         else:
@@ -333,7 +334,7 @@ class ControllerNode(Node):
         robot and the recorder before the node goes."""
         if not self._stopped and not self._lockstep:
             self._stop('shutting down')
-        flush((self._cmd_pub, self._error_pub))
+        flush(self, (self._cmd_pub, self._error_pub))
 
     def _stop(self, why: Optional[str]) -> None:
         """Zero command; the law restarts from scratch when inputs return (``why`` is logged once)."""

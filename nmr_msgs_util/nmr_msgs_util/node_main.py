@@ -27,7 +27,8 @@ def _wants_help(argv: Sequence[str]) -> bool:
 
 
 POLL_S = 0.1  # s: longest a spin waits before it looks at the signals again
-FLUSH_TIMEOUT_S = 1.0  # s: longest a closing node waits for its last samples to be acknowledged
+FLUSH_TIMEOUT_S = 1.0  # s: longest a node stopped by a signal waits for its last samples to be acknowledged
+RUN_END_FLUSH_S = 10.0  # s: the same at the end of a run (a plant's duration), when every step must be in the bag
 
 
 @contextlib.contextmanager
@@ -58,13 +59,18 @@ def spin_while(executor, keep_going: Callable[[], bool]) -> None:
         executor.spin_once(timeout_sec=POLL_S)
 
 
-def flush(publishers, timeout_s: float = FLUSH_TIMEOUT_S) -> None:
+def flush(node, publishers, timeout_s: float = FLUSH_TIMEOUT_S) -> bool:
     """Before a node goes: let subscribers (a recorder) acknowledge the last samples, which were
     otherwise lost now and then when the node was destroyed right after publishing. One bound
-    for all (a dead reader never acknowledges)."""
+    for all (a dead reader never acknowledges); a warning names the topics still unacknowledged
+    after it. True when everything was acknowledged."""
     deadline = time.monotonic() + timeout_s
-    for pub in publishers:
-        pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))
+    late = [pub.topic_name for pub in publishers
+            if not pub.wait_for_all_acked(Duration(seconds=max(0.0, deadline - time.monotonic())))]
+    if late:
+        node.get_logger().warning(f'{", ".join(late)}: not every subscriber acknowledged the last samples '
+                                  f'within {timeout_s:g} s (a recorder far behind, or gone): they may be missing')
+    return not late
 
 
 def executor_for(node) -> Executor:

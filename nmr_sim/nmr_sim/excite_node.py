@@ -32,6 +32,7 @@ from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.errors import FatalError, NmrError
 from nmr_msgs_util.graph import TypeMismatchWatch, node_of, type_name
 from nmr_msgs_util.node_main import run, spin, spin_while
+from nmr_msgs_util.qos import stream_qos
 from nmr_msgs_util.record import Recorder
 from nmr_msgs_util.types import VelocityCommand
 from nmr_msgs_util.wait_report import WaitReport
@@ -41,7 +42,6 @@ NS = 1e-9
 POLL_S = 0.05          # s, wall-clock period of the start-up checks
 FLUSH_TIMEOUT_S = 1.0  # longest wait for the robot to acknowledge the final zero command
 DRAIN_S = 0.3          # recording goes on this long after the last command
-LOCKSTEP_DEPTH = 1000  # as the controllers: history for a recorder that lags behind
 SETTLE_S = 0.5         # the recorded topics' publishers unchanged this long before the start
 ZERO = VelocityCommand(0.0, 0.0)
 
@@ -117,8 +117,7 @@ class ExciteNode(Recorder):
                              'both; stop it or remap cmd_vel')
         self._lockstep = self._opts.lockstep or (self.get_parameter('use_sim_time').value
                                                  and self.count_publishers('/clock') > 0)
-        depth = LOCKSTEP_DEPTH if self._lockstep else 10
-        self._cmd_pub = self.create_publisher(self._msg_type, self._opts.cmd_vel, depth)
+        self._cmd_pub = self.create_publisher(self._msg_type, self._opts.cmd_vel, stream_qos(self._lockstep, 10))
         self.record_published(self._cmd_pub, type_name(self._msg_type))
         hint = 'run excite with --twist' if self._msg_type is TwistStamped else 'run excite without --twist'
         self._watch = TypeMismatchWatch(self, self._cmd_pub, self._msg_type, hint)

@@ -16,7 +16,8 @@ from sensor_msgs.msg import JointState
 from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.errors import Completed, FatalError
 from nmr_msgs_util.graph import TypeMismatchWatch, followed_type, node_of, type_name
-from nmr_msgs_util.node_main import flush, run_node
+from nmr_msgs_util.node_main import RUN_END_FLUSH_S, flush, run_node
+from nmr_msgs_util.qos import stream_qos
 from nmr_msgs_util.ros_params import ParameterError, declare
 from nmr_msgs_util.time_jumps import describe_jump, watch_time_jumps
 from nmr_msgs_util.types import VelocityCommand
@@ -33,7 +34,6 @@ NS = 1e-9
 ZERO = VelocityCommand(0.0, 0.0)
 DEFAULT_PRESET = 'mart_like'  # the non-ideal "I + Delta" robot of the seed papers
 RETRANSMIT_S = 0.1
-LOCKSTEP_DEPTH = 1000  # history of the state publishers in lockstep (see _create_publishers)
 REAL_TIME_DEPTH = 100  # in real time: 0.2 s at 500 Hz (a depth of 10 lost samples to a recorder held up 20 ms)
 # odometry covariance: small on the measured axes, large on the unobservable ones (REP-105 style)
 ODOM_POSE_COV = [1e-4, 0, 0, 0, 0, 0, 0, 1e-4, 0, 0, 0, 0, 0, 0, 1e6, 0, 0, 0,
@@ -150,16 +150,13 @@ class PlantNode(Node):
         return pose, seed, pose_rate
 
     def _create_publishers(self) -> None:
-        # Lockstep runs as fast as plant and controller answer, and nothing waits for a slower
-        # recorder: a reliable KEEP_LAST writer drops its oldest unacknowledged sample when its
-        # history is full, so a depth of 10 lost ground_truth stamps in the bag under load.
-        # Keep LOCKSTEP_DEPTH steps of backlog instead (a few MiB).
-        depth = LOCKSTEP_DEPTH if self._mode == 'lockstep' else REAL_TIME_DEPTH
-        self._odom_pub = self.create_publisher(Odometry, 'odom', depth)
-        self._truth_pub = self.create_publisher(Odometry, 'ground_truth', depth)
-        self._wheels_pub = self.create_publisher(JointState, 'wheel_states', depth)
+        # lockstep: a recorder that lags behind or matches late still gets every step (nmr_msgs_util.qos)
+        qos = stream_qos(self._mode == 'lockstep', REAL_TIME_DEPTH)
+        self._odom_pub = self.create_publisher(Odometry, 'odom', qos)
+        self._truth_pub = self.create_publisher(Odometry, 'ground_truth', qos)
+        self._wheels_pub = self.create_publisher(JointState, 'wheel_states', qos)
         # reliable (lockstep must not lose a tick); best-effort subscribers match it too
-        self._pose_pub = self.create_publisher(PoseWithCovarianceStamped, 'pose_measurement', depth)
+        self._pose_pub = self.create_publisher(PoseWithCovarianceStamped, 'pose_measurement', qos)
         self._state_publishers = {'odom': self._odom_pub, 'ground_truth': self._truth_pub,
                                   'wheel_states': self._wheels_pub, 'pose_measurement': self._pose_pub}
         unknown = sorted(set(self._wait_for) - set(self._state_publishers))
@@ -300,7 +297,7 @@ class PlantNode(Node):
                 stamp_ns, self._odom_frame, x, y, yaw, self._position_std, self._yaw_std))
 
     def _flush(self) -> None:
-        flush((self._odom_pub, self._truth_pub, self._wheels_pub, self._pose_pub))
+        flush(self, (self._odom_pub, self._truth_pub, self._wheels_pub, self._pose_pub), RUN_END_FLUSH_S)
 
     # -- real time ----------------------------------------------------------------
     def _on_time_jump(self, delta_ns: int) -> None:

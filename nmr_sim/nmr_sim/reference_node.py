@@ -16,6 +16,7 @@ from std_srvs.srv import Trigger
 from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.graph import node_of
 from nmr_msgs_util.node_main import flush, run_node
+from nmr_msgs_util.qos import stream_qos
 from nmr_msgs_util.ros_params import DataclassParameters, ParameterError, declare
 from nmr_msgs_util.time_jumps import describe_jump, watch_time_jumps
 from nmr_msgs_util.wait_report import WaitReport
@@ -98,10 +99,10 @@ class ReferenceNode(Node):
         self._next_k = 0
         self._started_at = time.monotonic()
         self._waits = WaitReport(self.get_logger().info)
-        # sim time (lockstep): a history deep enough for a recorder that lags behind (see plant_node)
-        depth = 1000 if self._sim_time else 50
-        self._pub = self.create_publisher(Odometry, 'reference', depth)
-        self._accel_pub = self.create_publisher(AccelStamped, 'reference_accel', depth)
+        # sim time (lockstep): every sample reaches a recorder that lags behind or matches late
+        qos = stream_qos(self._sim_time, 50)
+        self._pub = self.create_publisher(Odometry, 'reference', qos)
+        self._accel_pub = self.create_publisher(AccelStamped, 'reference_accel', qos)
         latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self._path_pub = self.create_publisher(Path, 'reference_path', latched)
         self._path_step = path_step
@@ -208,7 +209,7 @@ class ReferenceNode(Node):
 
     def close(self) -> None:
         """The last samples reach the controller and the recorder before the node goes."""
-        flush((self._pub, self._accel_pub))
+        flush(self, (self._pub, self._accel_pub))
 
     def _controller_subscribed(self) -> bool:
         """A subscriber of `reference` that also publishes a Twist/TwistStamped (a controller)."""

@@ -32,6 +32,7 @@ import json
 import os
 import sys
 import time
+from collections import Counter
 from contextlib import ExitStack
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence
@@ -181,13 +182,15 @@ def _plants_stopped_after_done(groups, codes, robots: Sequence[int], work_dir: P
 
 
 def _evaluate_bag(s: Scenario, settle_time: float) -> Dict[str, object]:
-    """One robot's recorded figures: step rate, metrics, lanes and foreign topics."""
+    """One robot's recorded figures: step rate, metrics, lanes, foreign topics and the
+    messages per topic (of the robot's own by their relative name)."""
     bag, ns = Path(s.bag), s.namespace
-    topics = {m.topic for m in read_messages(bag)}
+    topics = Counter(m.topic for m in read_messages(bag))
     run = load_run(bag, ns)
     return {
         'bag': str(bag),
         'foreign_topics': sorted(t for t in topics if not t.startswith(ns + '/')),
+        'messages': {t[len(ns) + 1:]: c for t, c in sorted(topics.items()) if t.startswith(ns + '/')},
         'rate': bag_step_rate(bag, f'{ns}/ground_truth'),
         'metrics': _metrics(run, min(settle_time, s.duration / 2)),
         'x_range': [float(run.ground_truth.x.min()), float(run.ground_truth.x.max())],
