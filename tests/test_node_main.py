@@ -50,15 +50,16 @@ def signal_mid_spin(sig):
     return body
 
 
-@pytest.mark.parametrize('sim_time, executor', [(False, 'SingleThreadedExecutor'), (True, 'EventsExecutor')])
+@pytest.mark.parametrize('sim_time', [False, True])
 @pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
-def test_a_signal_ends_the_spin_with_the_context_still_valid(sig, sim_time, executor):
-    """Both executors of node_main.spin: the lockstep (sim-time) nodes' and the real-time ones'."""
+def test_a_signal_ends_the_spin_with_the_context_still_valid(sig, sim_time):
+    """node_main.spin's events executor, in real time and on sim time (a sim-time timer never
+    fires without /clock: the signal comes from a wall-clock thread)."""
     handlers_before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
     argv = ARGV + ['-p', f'use_sim_time:={str(sim_time).lower()}']
     assert run(argv, Node, signal_mid_spin(sig)) == 0
     node = Node.made[-1]
-    assert node.executor_kind == executor
+    assert node.executor_kind == 'EventsExecutor'
     assert node.spun == [sig] and node.closed == 1
     assert node.context_ok_after_signal  # close() can still publish: a last zero command, a bag's backlog
     assert (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)) == handlers_before

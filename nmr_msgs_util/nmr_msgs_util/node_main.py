@@ -10,7 +10,7 @@ from typing import Callable, Iterator, List, Optional, Sequence
 
 import rclpy
 from rclpy.duration import Duration
-from rclpy.executors import Executor, SingleThreadedExecutor
+from rclpy.executors import Executor
 from rclpy.experimental import EventsExecutor
 from rclpy.signals import SignalHandlerOptions
 
@@ -74,18 +74,16 @@ def flush(node, publishers, timeout_s: float = FLUSH_TIMEOUT_S) -> bool:
 
 
 def executor_for(node) -> Executor:
-    """rclpy's EventsExecutor for a node on sim time, its SingleThreadedExecutor otherwise.
+    """rclpy's EventsExecutor (in Jazzy since rclpy 7.1.4, public if experimental), for every node.
 
-    A lockstep step costs each node several wake-ups (its inputs, /clock); the events
-    executor takes each from a C++ queue instead of building a wait set of every entity
-    (parameter services included) per pass, and the lockstep chain ran 2x as many steps per
-    second with it (bench: lockstep DDS). Real time keeps the default executor: rclpy
-    7.1.6's EventsExecutor failed ("invalid allocator") when the real-time plant replaced
-    its cmd_vel subscription by one of the type its publishers use, inside a callback.
+    It takes each ready message or timer from a C++ event queue instead of building a wait
+    set of all the node's entities (parameter services included) on every pass: the lockstep
+    chain ran 2x as many steps per second with it, and a real-time plant at 500 Hz dropped
+    17-29 of 2,500 timer periods instead of 234-326 (bench: lockstep DDS, real time). It lets
+    go of a destroyed entity only after the running callback: a node that replaces a
+    subscription by one of another type on the same topic does so in two callbacks (the plant).
     """
-    if node.get_parameter('use_sim_time').value:
-        return EventsExecutor(context=node.context)
-    return SingleThreadedExecutor(context=node.context)
+    return EventsExecutor(context=node.context)
 
 
 def spin(node, signals: List[int], done: Callable[[], bool] = lambda: False) -> Executor:

@@ -34,6 +34,7 @@ NS = 1e-9
 ZERO = VelocityCommand(0.0, 0.0)
 DEFAULT_PRESET = 'mart_like'  # the non-ideal "I + Delta" robot of the seed papers
 RETRANSMIT_S = 0.1
+RESUBSCRIBE_S = 0.01  # s from dropping the cmd_vel subscription of one type to creating the other's
 REAL_TIME_DEPTH = 100  # in real time: 0.2 s at 500 Hz (a depth of 10 lost samples to a recorder held up 20 ms)
 # odometry covariance: small on the measured axes, large on the unobservable ones (REP-105 style)
 ODOM_POSE_COV = [1e-4, 0, 0, 0, 0, 0, 0, 1e-4, 0, 0, 0, 0, 0, 0, 1e6, 0, 0, 0,
@@ -177,6 +178,7 @@ class PlantNode(Node):
                 else 'following the type of its publishers (stamped_cmd_vel:=' f'{str(not self._stamped).lower()}'
                 ' sets it from the start)')
         self._cmd_types = TypeMismatchWatch(self, self._cmd_sub, cmd_type, hint)
+        self._resubscribe = None  # the one-shot timer of a cmd_vel type change under way
         self.create_subscription(PoseWithCovarianceStamped, 'initialpose', self._on_initial_pose, 1)
         self.create_timer(1.0, self._check_graph, clock=RclClock(clock_type=ClockType.STEADY_TIME))
 
@@ -199,6 +201,8 @@ class PlantNode(Node):
     # -- graph --------------------------------------------------------------------
     def _check_graph(self) -> None:
         """Once a second: cmd_vel publishers of the other type, a second /clock."""
+        if self._resubscribe is not None:   # (real time) between the two halves of a type change
+            return
         types = self._cmd_types.check()
         if self._mode == 'lockstep':
             self._check_clock_owner()
@@ -210,11 +214,21 @@ class PlantNode(Node):
         msg_type = followed_type(types, configured, other)
         wanted = type_name(msg_type)
         if wanted != self._cmd_types.own_type:
-            self.destroy_subscription(self._cmd_sub)
-            self._cmd_sub = self.create_subscription(msg_type, 'cmd_vel', self._on_cmd, 10)
-            self._cmd_types.set_endpoint(self._cmd_sub, msg_type)
             why = 'the type its publishers use' if types[wanted] else 'its configured type (no publishers left)'
-            self.get_logger().info(f'cmd_vel: now subscribed as {wanted}, {why}')
+            # The events executor lets go of a destroyed subscription only once the callback has
+            # returned: one of the other type on the same topic, created in the same callback,
+            # failed in rmw_fastrtps ('incompatible type', then rcl's 'invalid allocator').
+            self.destroy_subscription(self._cmd_sub)
+            self._resubscribe = self.create_timer(RESUBSCRIBE_S, lambda: self._resubscribe_cmd(msg_type, why),
+                                                  clock=RclClock(clock_type=ClockType.STEADY_TIME))
+
+    def _resubscribe_cmd(self, msg_type, why: str) -> None:
+        """The second half of a cmd_vel type change: the subscription of the new type."""
+        self.destroy_timer(self._resubscribe)
+        self._resubscribe = None
+        self._cmd_sub = self.create_subscription(msg_type, 'cmd_vel', self._on_cmd, 10)
+        self._cmd_types.set_endpoint(self._cmd_sub, msg_type)
+        self.get_logger().info(f'cmd_vel: now subscribed as {type_name(msg_type)}, {why}')
 
     def _check_clock_owner(self) -> None:
         topic = self._clock_pub.topic_name
