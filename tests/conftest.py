@@ -32,10 +32,16 @@ def closed_loop(domain_id, tmp_path):
         codes = run_scenario(scenario, domain_id, logs, timeout)
         for name in (n for n, code in codes.items() if code != 0):  # shown by pytest when the test fails
             print(f'--- {name} exited {codes[name]}; its log ends:\n' + (logs / f'{name}.log').read_text()[-3000:])
+        for log in logs.glob('*.log'):   # a run's end or error is one line, never a callback's traceback
+            assert EXECUTOR_TRACEBACK not in log.read_text(), f'{log.name}:\n' + log.read_text()[-3000:]
         runs.append(bag)
         return load_run(bag), codes, bag
 
     return run
+
+
+# what rclpy's events executor logs of an exception that a callback raised through it
+EXECUTOR_TRACEBACK = 'Error occurred at:'
 
 
 @pytest.fixture

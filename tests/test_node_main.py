@@ -12,8 +12,8 @@ import pytest
 import rclpy
 import rclpy.node
 
-from nmr_msgs_util.errors import NmrError
-from nmr_msgs_util.node_main import run, spin
+from nmr_msgs_util.errors import Completed, FatalError, NmrError
+from nmr_msgs_util.node_main import ends_run, run, spin
 
 ARGV = ['node_main_test', '--ros-args', '-r', '__ns:=/node_main_test']
 
@@ -156,3 +156,31 @@ def test_flush_waits_for_the_acknowledgement_and_names_what_is_unacknowledged(ca
         rclpy.shutdown()
         listener.kill()
         listener.wait()
+
+
+class Ending(Node):
+    """A timer callback that ends the run at its third call (``ends_run``)."""
+
+    def __init__(self, outcome):
+        super().__init__()
+        self.calls = 0
+        self.outcome = outcome
+        self.create_timer(0.01, self.tick)
+
+    @ends_run
+    def tick(self):
+        self.calls += 1
+        if self.calls == 3:
+            raise self.outcome
+
+
+@pytest.mark.parametrize('outcome, code', [(Completed('simulated 1 s'), 0), (FatalError('peer gone'), 2)])
+def test_a_callback_ends_the_run_through_spin_not_through_the_executor(outcome, code, capfd):
+    """The events executor logged an exception that a callback raised through it as FATAL with a
+    traceback; ends_run keeps it for spin, which raises it: a clean exit or one error line."""
+    assert run(ARGV, lambda: Ending(outcome)) == code
+    node = Node.made[-1]
+    assert node.calls == 3 and node.closed == 1   # nothing ran after the end
+    err = capfd.readouterr().err
+    assert 'Error occurred at:' not in err and 'FATAL' not in err, err
+    assert ('error: peer gone' in err) == (code == 2), err

@@ -201,7 +201,7 @@ def test_lockstep_plant_ends_with_an_error_when_its_controller_dies(nodes, probe
     assert code == 2, log[-2000:]
     errors = [line for line in log.splitlines() if line.startswith('error:')]
     assert len(errors) == 1 and 'lockstep: no cmd_vel stamped' in errors[0], log[-2000:]
-    assert 'Traceback' not in log
+    assert 'Traceback' not in log and 'Error occurred at:' not in log and 'FATAL' not in log, log[-2000:]
     # within the deadline + the watchdog period (0.1 s) + a load margin (unloaded: +0.1 s;
     # seen up to +3 s at a load average of 50 on 2 cores); the last step may have been
     # published a few ms before the kill

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import contextlib
 import faulthandler
+import functools
 import signal
 import sys
 import time
@@ -86,12 +87,34 @@ def executor_for(node) -> Executor:
     return EventsExecutor(context=node.context)
 
 
+def ends_run(callback):
+    """A node's callback (method) whose ``Completed`` or ``NmrError`` ends the run: kept as the
+    node's ``run_outcome`` (the first; the node's callbacks that come after it are skipped), which
+    ``spin`` raises outside the executor. Raised through the events executor, it was logged as
+    FATAL with a traceback first: a plant's normal end read "[FATAL] Exception in
+    'subscriptions' callback: simulated 10.000 s in 1000 lockstep steps"."""
+    @functools.wraps(callback)
+    def guarded(node, *args):
+        if getattr(node, 'run_outcome', None) is not None:
+            return None
+        try:
+            return callback(node, *args)
+        except (Completed, NmrError) as outcome:
+            node.run_outcome = outcome
+            return None
+    return guarded
+
+
 def spin(node, signals: List[int], done: Callable[[], bool] = lambda: False) -> Executor:
-    """The default body of ``run``: spin until SIGINT/SIGTERM (or ``done()``); the executor, for
-    what a body does after (a recorder's drain, a robot's last samples)."""
+    """The default body of ``run``: spin until SIGINT/SIGTERM, ``done()`` or a callback's
+    ``run_outcome`` (``ends_run``, raised here); the executor, for what a body does after (a
+    recorder's drain, a robot's last samples)."""
     executor = executor_for(node)
     executor.add_node(node)
-    spin_while(executor, lambda: not (signals or done()))
+    spin_while(executor, lambda: not (signals or done() or getattr(node, 'run_outcome', None) is not None))
+    outcome = getattr(node, 'run_outcome', None)
+    if outcome is not None:
+        raise outcome
     return executor
 
 

@@ -31,7 +31,7 @@ from rclpy.duration import Duration
 from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.errors import FatalError, NmrError
 from nmr_msgs_util.graph import TypeMismatchWatch, node_of, type_name
-from nmr_msgs_util.node_main import run, spin, spin_while
+from nmr_msgs_util.node_main import ends_run, run, spin, spin_while
 from nmr_msgs_util.qos import stream_qos
 from nmr_msgs_util.record import Recorder
 from nmr_msgs_util.types import VelocityCommand
@@ -145,6 +145,7 @@ class ExciteNode(Recorder):
         if self._watch is not None:
             self._watch.check()  # a robot that takes the other type: say which option to use
 
+    @ends_run
     def _poll(self) -> None:
         blocker = self._blocker()
         if blocker:

@@ -16,7 +16,7 @@ from sensor_msgs.msg import JointState
 from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.errors import Completed, FatalError
 from nmr_msgs_util.graph import TypeMismatchWatch, followed_type, node_of, type_name
-from nmr_msgs_util.node_main import RUN_END_FLUSH_S, flush, run_node
+from nmr_msgs_util.node_main import RUN_END_FLUSH_S, ends_run, flush, run_node
 from nmr_msgs_util.qos import stream_qos
 from nmr_msgs_util.ros_params import ParameterError, declare
 from nmr_msgs_util.time_jumps import describe_jump, watch_time_jumps
@@ -199,6 +199,7 @@ class PlantNode(Node):
         self.create_timer(1.0 / self._rate, self._on_tick)
 
     # -- graph --------------------------------------------------------------------
+    @ends_run
     def _check_graph(self) -> None:
         """Once a second: cmd_vel publishers of the other type, a second /clock."""
         if self._resubscribe is not None:   # (real time) between the two halves of a type change
@@ -255,6 +256,7 @@ class PlantNode(Node):
                                    throttle_duration_sec=1.0)
         return ok
 
+    @ends_run
     def _on_cmd(self, msg) -> None:
         command = conv.cmd_vel_to_command(msg)
         command = command if self._valid(command) else ZERO
@@ -320,6 +322,7 @@ class PlantNode(Node):
         self._command, self._command_ns, self._last_tick_ns = ZERO, None, None
         self._start_ns += delta_ns  # `duration` counts simulated time, not the jump
 
+    @ends_run
     def _on_tick(self) -> None:
         now = self.get_clock().now().nanoseconds
         if self._last_tick_ns is not None:
@@ -385,6 +388,7 @@ class PlantNode(Node):
         peers = self.get_publishers_info_by_topic(self._cmd_sub.topic_name)
         return ', '.join(sorted(node_of(p) for p in peers)) or 'none'
 
+    @ends_run
     def _lockstep_watchdog(self) -> None:
         now = time.monotonic()
         if self._published_at is None:
