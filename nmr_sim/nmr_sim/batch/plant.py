@@ -21,17 +21,16 @@ odom_y, odom_yaw`` (views of the live state: copy to keep) and, as
 properties, ``v, omega, odom_v, odom_omega`` (from the measured wheel speeds
 = loop speed + disturbance); ``odometry()`` is what a controller reads.
 
-Randomness: one ``numpy.random.Generator`` for the process noise of all
-robots, seeded like the single plant's (``SeedSequence(seed).spawn(2)[0]``)
-and drawn as ``standard_normal((total, 2))`` per substep while any robot has
-noise, of which this plant keeps rows ``offset .. offset + N`` (``population =
-(offset, total)``, default (0, N)): N robots run in chunks draw exactly what one
-batch of all of them would. ``population = (rows, total)`` gives each robot its
-row (robots may share one: common random numbers, e.g. every gain candidate of a
-tuner on draw d sees the noise of row d). For N = 1 this is the single plant's stream, so a
-single robot agrees with ``DiffDrivePlant`` even with noise; ``measure_pose``
-(the pose sensor of output-feedback laws) draws ``(total, 3)`` from the second
-stream, as the single plant.
+Randomness: the process noise of the robots, seeded like the single plant's
+(``SeedSequence(seed).spawn(2)[0]``), drawn as standard normals (total, 2) per substep
+while any robot has noise, one stream per block of 1,000 robots (``batch.noise``), of
+which this plant keeps rows ``offset .. offset + N`` (``population = (offset, total)``,
+default (0, N)): N robots run in chunks draw exactly what one batch of all of them would,
+each chunk only its own blocks. ``population = (rows, total)`` gives each robot its row
+(robots may share one: common random numbers, e.g. every gain candidate of a tuner on draw
+d sees the noise of row d). For N = 1 this is the single plant's stream, so a single robot
+agrees with ``DiffDrivePlant`` even with noise; ``measure_pose`` (the pose sensor of
+output-feedback laws) draws (total, 3) from the second stream, as the single plant.
 """
 from __future__ import annotations
 
@@ -43,6 +42,7 @@ import numpy as np
 
 from nmr_msgs_util.geometry import wrap_angle
 from nmr_sim.plant import PlantParams
+from nmr_sim.batch.noise import PopulationNoise
 from nmr_sim.plant.dead_time import DelayLine, PlantClock
 from nmr_sim.plant.signal_path import (REANCHOR, BodyMaps, advance_arc, body_maps, deadband, exp_integrals, gauss_markov, limit_wheel_speeds,
                                       loop_constants, rate_limit, unit_heading, wheel_loop, wheel_setpoints,
@@ -242,8 +242,8 @@ class BatchPlant:
         if seed is not None:
             self._seed = int(seed)
         process, measurement = np.random.SeedSequence(self._seed).spawn(2)
-        self._rng = np.random.default_rng(process)
-        self._rng_measure = np.random.default_rng(measurement)
+        self._process_noise = PopulationNoise(process, self._rows, self._total, 2)
+        self._pose_noise = PopulationNoise(measurement, self._rows, self._total, 3)
         n = self.n
         start = self._initial_pose.T
         self._position = np.repeat((start[0] + 1j * start[1])[None, :], self._pose_rows, axis=0)
@@ -253,7 +253,6 @@ class BatchPlant:
         self._w = np.zeros((2, n))          # loop wheel speeds (left, right), rad/s
         self._integral = np.zeros((2, n))   # 'pi' loop integrals, rad
         self._noise = np.zeros((2, n))      # wheel speed disturbance, rad/s
-        self._draw = np.empty((self._total, 2))   # the process noise of one substep (filled in place)
         self._clock = PlantClock()
         self._substep = self.max_substep
         self._commands = DelayLine(self.p['command_delay'], np.zeros((2, n))) if self._command_delayed else None
@@ -343,7 +342,7 @@ class BatchPlant:
         p = self.p
         x, y, yaw = self.x.copy(), self.y.copy(), self.yaw.copy()
         if (p['pose_noise_position'] > 0.0).any() or (p['pose_noise_yaw'] > 0.0).any():
-            noise = self._rng_measure.standard_normal((self._total, 3))[self._rows].T
+            noise = self._pose_noise.draw()
             x += p['pose_noise_position'] * noise[0]
             y += p['pose_noise_position'] * noise[1]
             yaw = wrap_angle(yaw + p['pose_noise_yaw'] * noise[2])
@@ -418,7 +417,7 @@ class BatchPlant:
                 self._w = w_end
             if self._any_noise:
                 n0 = self._noise
-                n1 = n0 * n_decay + kick * self._rng.standard_normal(out=self._draw)[self._rows].T
+                n1 = n0 * n_decay + kick * self._process_noise.draw()
                 self._noise = n1
                 mean = mean + 0.5 * (n0 + n1)
             self._advance_poses(mean, h)

@@ -48,8 +48,8 @@ def chunk_slices(total: int, workers: int = 1, chunk_size: int = 0, min_size: in
     ``chunk_size`` > 0 fixes the slice length (the last may be shorter).
     Otherwise one slice per worker (``workers`` <= 1: a single slice), each of
     at least ``min_size`` robots: as few, as large chunks as keep every worker
-    busy, since each batch step has a fixed cost and a chunk's noise draw
-    covers the whole population (``BatchPlant(population=...)``).
+    busy, since each batch step has a fixed cost (a chunk draws the noise of the
+    1,000-robot blocks it touches, ``batch.noise``).
     """
     if total < 1:
         raise ValueError(f'a population needs at least 1 robot, got {total}')
