@@ -7,6 +7,7 @@ import pytest
 from rosbags.interfaces import QosDurability
 from rosbags.rosbag2 import Reader
 
+from nmr_msgs_util.mcap_bag import bag_topics
 from nmr_msgs_util.metrics import tracking_metrics
 from nmr_msgs_util.series import tracking_errors
 
@@ -43,8 +44,7 @@ def test_lockstep_run_matches_the_closed_form_and_records_every_step(closed_loop
     assert set(codes.values()) == {0}, codes
     # every recorded lockstep stream is transient-local (nmr_msgs_util.qos): a recorder that
     # matched a writer late still gets its first samples
-    with Reader(bag) as reader:
-        durability = {c.topic: {q.durability for q in c.ext.offered_qos_profiles} for c in reader.connections}
+    durability = {t: {q.durability for q in info.qos} for t, info in bag_topics(bag).items()}
     streams = ('/odom', '/ground_truth', '/wheel_states', '/cmd_vel', '/tracking_error', '/reference')
     assert all(durability[t] == {QosDurability.TRANSIENT_LOCAL} for t in streams), durability
     # one state per 10 ms step from 0 to 15 s, a command for each, no gaps (the

@@ -74,19 +74,6 @@ def flush(node, publishers, timeout_s: float = FLUSH_TIMEOUT_S) -> bool:
     return not late
 
 
-def executor_for(node) -> Executor:
-    """rclpy's EventsExecutor (in Jazzy since rclpy 7.1.4, public if experimental), for every node.
-
-    It takes each ready message or timer from a C++ event queue instead of building a wait
-    set of all the node's entities (parameter services included) on every pass: the lockstep
-    chain ran 2x as many steps per second with it, and a real-time plant at 500 Hz dropped
-    17-29 of 2,500 timer periods instead of 234-326 (bench: lockstep DDS, real time). It lets
-    go of a destroyed entity only after the running callback: a node that replaces a
-    subscription by one of another type on the same topic does so in two callbacks (the plant).
-    """
-    return EventsExecutor(context=node.context)
-
-
 def ends_run(callback):
     """A node's callback (method) whose ``Completed`` or ``NmrError`` ends the run: kept as the
     node's ``run_outcome`` (the first; the node's callbacks that come after it are skipped), which
@@ -108,8 +95,18 @@ def ends_run(callback):
 def spin(node, signals: List[int], done: Callable[[], bool] = lambda: False) -> Executor:
     """The default body of ``run``: spin until SIGINT/SIGTERM, ``done()`` or a callback's
     ``run_outcome`` (``ends_run``, raised here); the executor, for what a body does after (a
-    recorder's drain, a robot's last samples)."""
-    executor = executor_for(node)
+    recorder's drain, a robot's last samples).
+
+    The executor is rclpy's EventsExecutor (in Jazzy since rclpy 7.1.4, public if
+    experimental): it takes each ready message or timer from a C++ event queue instead of
+    building a wait set of all the node's entities (parameter services included) on every
+    pass. The lockstep chain ran 2x as many steps per second with it, and a real-time plant
+    at 500 Hz dropped 17-29 of 2,500 timer periods instead of 234-326 (bench: lockstep DDS,
+    real time). It lets go of a destroyed entity only after the running callback: a node that
+    replaces a subscription by one of another type on the same topic does so in two callbacks
+    (the plant).
+    """
+    executor = EventsExecutor(context=node.context)
     executor.add_node(node)
     spin_while(executor, lambda: not (signals or done() or getattr(node, 'run_outcome', None) is not None))
     outcome = getattr(node, 'run_outcome', None)

@@ -26,12 +26,11 @@ from typing import List, Optional
 from geometry_msgs.msg import Twist, TwistStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
-from rclpy.duration import Duration
 
 from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.errors import FatalError, NmrError
 from nmr_msgs_util.graph import TypeMismatchWatch, node_of, type_name
-from nmr_msgs_util.node_main import ends_run, run, spin, spin_while
+from nmr_msgs_util.node_main import ends_run, flush, run, spin, spin_while
 from nmr_msgs_util.qos import stream_qos
 from nmr_msgs_util.record import Recorder
 from nmr_msgs_util.types import VelocityCommand
@@ -40,7 +39,6 @@ from nmr_sim.sysid.excitation import AXES, MIX, SIGNALS, excitation
 
 NS = 1e-9
 POLL_S = 0.05          # s, wall-clock period of the start-up checks
-FLUSH_TIMEOUT_S = 1.0  # longest wait for the robot to acknowledge the final zero command
 DRAIN_S = 0.3          # recording goes on this long after the last command
 SETTLE_S = 0.5         # the recorded topics' publishers unchanged this long before the start
 ZERO = VelocityCommand(0.0, 0.0)
@@ -198,7 +196,7 @@ class ExciteNode(Recorder):
         stamp = self._pending if self._lockstep and self._pending is not None \
             else self.get_clock().now().nanoseconds
         self._publish(ZERO, stamp)
-        self._cmd_pub.wait_for_all_acked(Duration(seconds=FLUSH_TIMEOUT_S))
+        flush(self, (self._cmd_pub,))   # the robot has the zero command before the node goes
         self.get_logger().info(f'{why}: zero command sent, robot stopped')
 
     def close(self) -> None:

@@ -32,7 +32,6 @@ import json
 import os
 import sys
 import time
-from collections import Counter
 from contextlib import ExitStack
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence
@@ -40,8 +39,8 @@ from typing import Dict, List, Optional, Sequence
 import numpy as np
 from ament_index_python.packages import get_package_share_directory
 
-from nmr_msgs_util.bag_io import read_messages
 from nmr_msgs_util.errors import NmrError
+from nmr_msgs_util.mcap_bag import bag_topics, iter_raw
 from nmr_msgs_util.metrics import tracking_metrics
 from nmr_msgs_util.series import load_run
 from nmr_sim.studies.cli import OneLineErrorParser
@@ -106,7 +105,7 @@ def robot_nodes(s: Scenario, own_clock: bool = True, wall_clock_bag: bool = True
 
 def bag_step_rate(bag: Path, topic: str) -> Dict[str, float]:
     """Messages on ``topic`` and their rate over the wall-clock log times of the bag."""
-    stamps = np.array([m.timestamp_ns for m in read_messages(bag, [topic])], dtype=float)
+    stamps = np.array([m.timestamp_ns for m in iter_raw(bag, [topic])], dtype=float)   # log times: nothing decoded
     if len(stamps) < 2:
         raise NmrError(f'{bag}: fewer than 2 messages on {topic}')
     stamps.sort()
@@ -185,7 +184,7 @@ def _evaluate_bag(s: Scenario, settle_time: float) -> Dict[str, object]:
     """One robot's recorded figures: step rate, metrics, lanes, foreign topics and the
     messages per topic (of the robot's own by their relative name)."""
     bag, ns = Path(s.bag), s.namespace
-    topics = Counter(m.topic for m in read_messages(bag))
+    topics = {t: info.count for t, info in bag_topics(bag).items()}   # the metadata: no message decoded
     run = load_run(bag, ns)
     return {
         'bag': str(bag),
