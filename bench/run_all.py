@@ -15,8 +15,8 @@ Sections (each figure with a ratio against a baseline measured in the same run):
                      (baseline: bench/minimal_pair.py, a plant publishing odom + /clock and a
                      controller answering cmd_vel, measured before and after the chain)
   play pacing        arrival-gap spread of a 100 Hz topic live and played back from its bag
-  real time          period jitter of ground_truth at 100 Hz, at the recorder (subscriber) and from
-                     the header stamps (publisher); highest rate sustained without missed steps
+  real time          period jitter of ground_truth at 100 Hz at the recorder, the delay from a
+                     period's time to the bag, missed and late periods; the highest rate kept up
   fleet              N namespaced lockstep robots, each on its own clock, found through the
                      fleet's own Fast DDS discovery server (baseline: N = 1)
   tune               every batch law tuned on harsh + MART (``tune`` defaults: 1,000 evaluations x 8
@@ -328,8 +328,8 @@ def _real_time_run(rate: float, duration: float, work: Path):
                     lockstep=False, rate=rate, duration=duration)
     with allocate_domain() as domain:
         result = run_fleet(1, base, domain, work, timeout=120.0)
-    # the plant's own count: periods its timer dropped, apart from samples the recorder lost
-    done = re.search(r'in (\d+) periods \((\d+) periods skipped',
+    # the plant's own count: periods a late tick published after their time (none is dropped)
+    done = re.search(r'in (\d+) periods \((\d+) published late',
                      (work / 'logs' / 'robot1' / 'diff_drive_sim.log').read_text())
     bag = Path(result['robots'][0]['bag'])
     log_ns, stamp_ns = [], []
@@ -337,7 +337,9 @@ def _real_time_run(rate: float, duration: float, work: Path):
         log_ns.append(m.timestamp_ns)
         s = m.message.header.stamp
         stamp_ns.append(s.sec * 1_000_000_000 + s.nanosec)
-    log_ns, stamp_ns = np.sort(np.array(log_ns, float)), np.sort(np.array(stamp_ns, float))
+    log_ns, stamp_ns = np.array(log_ns, float), np.array(stamp_ns, float)
+    latency = (log_ns - stamp_ns) * 1e-6                    # ms from a period's time to the bag
+    log_ns, stamp_ns = np.sort(log_ns), np.sort(stamp_ns)
     period = 1e9 / rate
     at_sub = np.abs(np.diff(log_ns) - period) * 1e-6       # ms
     at_pub = np.abs(np.diff(stamp_ns) - period) * 1e-6
@@ -347,34 +349,46 @@ def _real_time_run(rate: float, duration: float, work: Path):
     late = int(np.sum(np.diff(stamp_ns) > 1.5 * period))
     return {'rate_hz': rate, 'samples': len(stamp_ns), 'missed': max(missed, 0), 'late_periods': late,
             'plant_periods': int(done.group(1)) if done else None,
-            'plant_skipped': int(done.group(2)) if done else None,
+            'plant_late': int(done.group(2)) if done else None,
             'sub_p50_ms': float(np.percentile(at_sub, 50)), 'sub_p99_ms': float(np.percentile(at_sub, 99)),
             'pub_p50_ms': float(np.percentile(at_pub, 50)), 'pub_p99_ms': float(np.percentile(at_pub, 99)),
-            'sub_max_ms': float(at_sub.max())}
+            'sub_max_ms': float(at_sub.max()), 'latency_p50_ms': float(np.percentile(latency, 50)),
+            'latency_p99_ms': float(np.percentile(latency, 99)), 'latency_max_ms': float(latency.max())}
+
+
+LATE_SHARE = 0.05   # periods published late that a rate may have and still count as kept up
 
 
 def bench_real_time(t: Table, work: Path, quick: bool):
+    """The plant's timer at 100 Hz and faster: periods missing from the bag or more than 1.5
+    periods apart by stamp (each period is published, late when its tick was: none should be),
+    the periods published late and the delay from a period's time to the bag. The highest rate
+    is the fastest with none missed and at most ``LATE_SHARE`` published late (a plant that falls
+    behind for good publishes every period too, ever later: 1,000 Hz here, 25-40 % late)."""
     j = _real_time_run(100.0, 8.0 if quick else 15.0, work / 'rt100')
     t.add('real time', '100 Hz period jitter p50, at subscriber', j['sub_p50_ms'], 'ms', j['sub_p50_ms'] / 10.0,
           'period 10 ms', detail=j)
     t.add('real time', '100 Hz period jitter p99, at subscriber', j['sub_p99_ms'], 'ms', j['sub_p99_ms'] / 10.0,
           'period 10 ms')
-    t.add('real time', '100 Hz period jitter p99, header stamps', j['pub_p99_ms'], 'ms', j['pub_p99_ms'] / 10.0,
-          'period 10 ms')
+    t.add('real time', '100 Hz period to bag p50 / p99 / max', f'{j["latency_p50_ms"]:.2f}/{j["latency_p99_ms"]:.2f}/'
+          f'{j["latency_max_ms"]:.1f}', 'ms')
     t.add('real time', '100 Hz missed / late (> 1.5 T) periods', f'{j["missed"]}/{j["late_periods"]}',
           f'of {j["samples"]}')
     best = 100.0
     for rate in ((250.0, 500.0) if quick else (250.0, 500.0, 1000.0)):
         r = _real_time_run(rate, 5.0, work / f'rt{int(rate)}')
-        ok = r['missed'] <= 0.01 * r['samples'] and r['late_periods'] <= 0.01 * r['samples']
+        # every period in the bag, and the plant keeping up: at most LATE_SHARE of them late
+        ok = r['missed'] == 0 and r['late_periods'] == 0 and (r['plant_late'] or 0) <= LATE_SHARE * r['plant_periods']
         t.add('real time', f'{rate:.0f} Hz: missed / late periods', f'{r["missed"]}/{r["late_periods"]}',
               f'of {r["samples"]}' + ('' if ok else ' FAIL'), detail=r)
-        t.add('real time', f'  {rate:.0f} Hz: periods the plant timer skipped', r['plant_skipped'] or 0,
+        t.add('real time', f'  {rate:.0f} Hz: periods published late (tick behind)', r['plant_late'] or 0,
               f'of {r["plant_periods"]}')
+        t.add('real time', f'  {rate:.0f} Hz: period to bag p50 / p99 / max',
+              f'{r["latency_p50_ms"]:.2f}/{r["latency_p99_ms"]:.2f}/{r["latency_max_ms"]:.1f}', 'ms')
         if not ok:
             break
         best = rate
-    t.add('real time', 'highest rate without missed steps (tried)', best, 'Hz', best / 100.0, '100 Hz')
+    t.add('real time', 'highest rate kept up, no period missed (tried)', best, 'Hz', best / 100.0, '100 Hz')
 
 
 def _guarded(t: Table, section: str, run) -> None:

@@ -2,8 +2,9 @@
 
 A real robot keeps moving with its last command while its software is late. The
 real-time plant used to drop the stalled interval (stamps jumped 0.309 s, the pose
-0.05 m); now it integrates the time that elapsed, up to cmd_vel_timeout, and the
-loop recovers from the error a stall leaves."""
+0.05 m); now it integrates the time that elapsed, up to cmd_vel_timeout, publishes
+every period of it late (none is lost), and the loop recovers from the error a stall
+leaves."""
 from __future__ import annotations
 
 import math
@@ -24,6 +25,7 @@ pytestmark = pytest.mark.integration
 
 STALL_S = 0.3
 SPEED = 0.5  # m/s
+RATE = 50.0  # Hz
 
 
 def stall(probe, proc, seconds: float = STALL_S) -> None:
@@ -35,8 +37,8 @@ def stall(probe, proc, seconds: float = STALL_S) -> None:
         os.killpg(proc.pid, signal.SIGCONT)
 
 
-def test_stalled_plant_integrates_the_elapsed_time(nodes, probe):
-    nodes.start(NodeSpec('nmr_sim', 'diff_drive_sim', 'diff_drive_sim', {'preset': 'ideal', 'rate': 50.0}))
+def test_stalled_plant_publishes_every_period_of_the_stall_late(nodes, probe):
+    nodes.start(NodeSpec('nmr_sim', 'diff_drive_sim', 'diff_drive_sim', {'preset': 'ideal', 'rate': RATE}))
     cmd = probe.publisher(TwistStamped, 'cmd_vel')
     odom = probe.subscribe(Odometry, 'odom', 100)
     probe.wait_for_subscribers(cmd)
@@ -48,13 +50,15 @@ def test_stalled_plant_integrates_the_elapsed_time(nodes, probe):
     assert probe.collect(odom, lambda ms: bool(ms) and ms[-1].twist.twist.linear.x > 0.99 * SPEED, every=drive)
     before = len(odom)
     stall(probe, nodes.processes['diff_drive_sim'])
-    assert probe.collect(odom, lambda ms: len(ms) > before + 10, every=drive)
-    ms = odom.messages
-    # the largest stamp gap is the stall; the robot drove on through it at its commanded speed
-    gaps = [(stamp_s(b) - stamp_s(a), b.pose.pose.position.x - a.pose.pose.position.x) for a, b in zip(ms, ms[1:])]
-    gap, moved = max(gaps)
-    assert gap > 0.8 * STALL_S, gaps[-15:]
-    assert moved == pytest.approx(SPEED * gap, rel=0.1), (gap, moved)
+    assert probe.collect(odom, lambda ms: len(ms) > before + 10 + STALL_S * RATE, every=drive)
+    ms = odom.messages[before - 1:]
+    period = 1.0 / RATE
+    # every period of the stall was published after it (its stamp on the timer's grid), the
+    # robot driving on at its commanded speed through each
+    steps = [(stamp_s(b) - stamp_s(a), b.pose.pose.position.x - a.pose.pose.position.x) for a, b in zip(ms, ms[1:])]
+    assert max(gap for gap, _ in steps) < 1.5 * period, steps
+    assert all(moved == pytest.approx(SPEED * gap, rel=0.05) for gap, moved in steps), steps
+    assert stamp_s(ms[-1]) - stamp_s(ms[0]) > STALL_S
 
 
 @pytest.mark.parametrize('stalled', ['controller', 'reference_trajectory', 'diff_drive_sim'])

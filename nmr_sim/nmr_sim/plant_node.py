@@ -23,7 +23,7 @@ from nmr_msgs_util.time_jumps import describe_jump, watch_time_jumps
 from nmr_msgs_util.types import VelocityCommand
 from nmr_msgs_util.wait_report import WaitReport
 from nmr_sim.plant import DiffDrivePlant, PlantParams, PRESETS, params_from_preset
-from nmr_sim.plant.realtime import tick_segments
+from nmr_sim.plant.realtime import periods_due, tick_segments
 
 try:  # every real Jazzy install has tf2_msgs; PyPI has no wheel of it
     from tf2_msgs.msg import TFMessage
@@ -60,7 +60,9 @@ class PlantNode(Node):
 
     Time modes (time_mode):
       real_time  integrate on a wall timer at `rate` the time that really elapsed
-                 (a late tick too, up to cmd_vel_timeout), with the latest command;
+                 (a late tick too, up to cmd_vel_timeout), with the latest command,
+                 one state per period stamped on the timer's grid (a late tick
+                 publishes the periods its timer skipped, late, none lost);
                  a command older than cmd_vel_timeout stops the robot. A jump of
                  the node's clock stops the robot and restarts the integration.
       lockstep   own /clock: publish the state stamped t, wait for the command
@@ -193,10 +195,10 @@ class PlantNode(Node):
 
     def _start_real_time(self) -> None:
         self._last_tick_ns: Optional[int] = None
-        self._skipped = 0  # periods the timer dropped (it ran late): reported when done
+        self._late = 0  # periods published late, by a tick after the one scheduled: reported when done
         self._start_ns = self.get_clock().now().nanoseconds
         self._jumps = watch_time_jumps(self, self._on_time_jump)
-        self.create_timer(1.0 / self._rate, self._on_tick)
+        self._timer = self.create_timer(1.0 / self._rate, self._on_tick)
 
     # -- graph --------------------------------------------------------------------
     @ends_run
@@ -324,19 +326,31 @@ class PlantNode(Node):
 
     @ends_run
     def _on_tick(self) -> None:
+        """Every period since the last one published, each stamped with its scheduled time
+        (plant.realtime.periods_due): a late tick catches up the periods its timer skipped."""
         now = self.get_clock().now().nanoseconds
-        if self._last_tick_ns is not None:
-            self._integrate(self._last_tick_ns, now)
-            self._steps += 1
-            # ticks more than 1.5 periods apart: the timer ran late and dropped the periods between
-            self._skipped += max(0, (now - self._last_tick_ns + self._dt_ns // 2) // self._dt_ns - 1)
-        self._last_tick_ns = now
-        self._publish_pose_measurement(now)
-        self._publish_state(now)
-        if self._duration and (now - self._start_ns) * NS >= self._duration:
+        # this tick's period on the timer's own grid (rcl keeps next_call_time on it), read
+        # with some microseconds of error: rounded to the grid of the first tick
+        scheduled = now + self._timer.time_until_next_call() - self._dt_ns
+        if self._last_tick_ns is None:
+            self._grid_ns = scheduled
+        scheduled = min(now, self._grid_ns + round((scheduled - self._grid_ns) / self._dt_ns) * self._dt_ns)
+        if self._last_tick_ns is None:
+            stamps = [scheduled]
+        else:
+            stamps = periods_due(self._last_tick_ns, scheduled, self._dt_ns, self._cmd_timeout_ns)
+            self._late += max(0, len(stamps) - 1)
+        for stamp in stamps:
+            if self._last_tick_ns is not None:
+                self._integrate(self._last_tick_ns, stamp)
+                self._steps += 1
+            self._last_tick_ns = stamp
+            self._publish_pose_measurement(stamp)
+            self._publish_state(stamp)
+        if stamps and self._duration and (stamps[-1] - self._start_ns) * NS >= self._duration:
             self._flush()
             raise Completed(f'simulated {self._duration} s in {self._steps + 1} periods '
-                            f'({self._skipped} periods skipped: the timer ran late)')
+                            f'({self._late} published late: the timer ran late)')
 
     def _integrate(self, last_ns: int, now_ns: int) -> None:
         """The elapsed interval: the command while it is valid, then zero (see plant.realtime)."""

@@ -1,5 +1,5 @@
-"""What a real-time plant tick integrates: the elapsed time, the command while valid, zero after."""
-from nmr_sim.plant.realtime import TickSegments, tick_segments
+"""What a real-time plant tick integrates (the elapsed time, the command while valid, zero after) and which periods it publishes."""
+from nmr_sim.plant.realtime import TickSegments, periods_due, tick_segments
 
 MS = 1_000_000
 TIMEOUT = 500 * MS
@@ -26,3 +26,27 @@ def test_a_long_stall_integrates_at_most_the_timeout():
 def test_no_command_and_backward_intervals():
     assert tick_segments(0, 20 * MS, None, TIMEOUT) == TickSegments(0, 20 * MS, 0)
     assert tick_segments(100 * MS, 50 * MS, 90 * MS, TIMEOUT) == TickSegments(0, 0, 0)
+
+
+PERIOD = 2 * MS
+
+
+def test_an_on_time_tick_publishes_its_own_period():
+    assert periods_due(100 * MS, 102 * MS, PERIOD, TIMEOUT) == [102 * MS]
+
+
+def test_a_late_tick_publishes_every_period_its_timer_skipped():
+    # the timer skipped 104 and 106 ms (the tick ran at 108.9 ms, scheduled 108): none is lost
+    assert periods_due(102 * MS, 108 * MS, PERIOD, TIMEOUT) == [104 * MS, 106 * MS, 108 * MS]
+
+
+def test_a_stall_beyond_the_timeout_drops_the_periods_past_it():
+    stamps = periods_due(0, 2_000 * MS, PERIOD, TIMEOUT)
+    assert stamps[:2] == [2 * MS, 4 * MS] and stamps[-2:] == [500 * MS, 2_000 * MS]
+    assert len(stamps) == 251
+
+
+def test_a_tick_not_after_the_last_period_publishes_nothing_and_off_grid_ticks_are_kept():
+    assert periods_due(100 * MS, 100 * MS, PERIOD, TIMEOUT) == []
+    assert periods_due(100 * MS, 99 * MS, PERIOD, TIMEOUT) == []
+    assert periods_due(100 * MS, 103 * MS, PERIOD, TIMEOUT) == [102 * MS, 103 * MS]

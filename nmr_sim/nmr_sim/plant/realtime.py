@@ -7,10 +7,17 @@ actually elapsed, the last command while it is younger than ``timeout``, zero
 after that. At most ``timeout`` of the gap is integrated in all (the robot
 then stands still anyway, and minutes of substeps would stall the node again);
 the rest is dropped and reported.
+
+The plant publishes on its timer's grid, one state per period stamped with the
+period's scheduled time (``periods_due``). A tick that comes late, past one or
+more periods its timer then skipped, publishes each of those periods in turn,
+late but not lost: a subscriber sees a burst, the bag every period. Only periods
+beyond ``timeout`` of a stall are dropped (one state at the tick's own period
+after them).
 """
 from __future__ import annotations
 
-from typing import NamedTuple, Optional
+from typing import List, NamedTuple, Optional
 
 
 class TickSegments(NamedTuple):
@@ -30,3 +37,17 @@ def tick_segments(last_tick_ns: int, now_ns: int, command_ns: Optional[int], tim
     valid_until = -1 if command_ns is None else command_ns + timeout_ns
     held = min(max(valid_until - last_tick_ns, 0), total)
     return TickSegments(held, total - held, elapsed - total)
+
+
+def periods_due(last_ns: int, scheduled_ns: int, period_ns: int, timeout_ns: int) -> List[int]:
+    """Stamps (ns) a tick scheduled at ``scheduled_ns`` publishes after the period ``last_ns``:
+    every period of (last, scheduled] while within ``timeout`` of ``last``, then ``scheduled``
+    itself if it lies beyond (the interval up to it is then integrated up to the timeout,
+    ``tick_segments``). Nothing for a tick that is not after ``last``."""
+    if scheduled_ns <= last_ns:
+        return []
+    reach = min(scheduled_ns, last_ns + timeout_ns)
+    stamps = list(range(last_ns + period_ns, reach + 1, period_ns))
+    if not stamps or stamps[-1] != scheduled_ns:
+        stamps.append(scheduled_ns)
+    return stamps
