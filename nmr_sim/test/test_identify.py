@@ -168,6 +168,21 @@ def test_a_closed_loop_run_is_recovered_within_25_percent(law, gains):
           dead_time=max(STEP, 0.25 * DEAD_TIME))
 
 
+def test_a_dead_time_that_trades_off_with_the_lag_is_reported_uncertain(presets):
+    """The dead time's std comes from the covariance of the loop and the dead time together. A
+    geometric tracker's smooth commands tell only the sum of lag and dead time: the std covers
+    the error (it was the grid's rounding, 2.9 ms, against 30-50 ms off). An excitation pins the
+    dead time: its std is that rounding."""
+    truth = params_from_preset('mart_like', command_delay=DEAD_TIME)
+    rec = Recording(DiffDrivePlant(truth, seed=5))
+    run_closed_loop(law_class('geometric_tracker')(), rec, make_reference('mart'), 60.0, DT)
+    result = identify([rec.experiment()], base_of(truth), try_pi=False)
+    error, std = abs(result.fields['command_delay'] - DEAD_TIME), result.std['command_delay']
+    assert std > 3 * STEP / 12 ** 0.5 and error <= 3 * std, (error, std)
+    excited_result, _ = presets['mart_like']
+    assert excited_result.std['command_delay'] == pytest.approx(STEP / 12 ** 0.5), excited_result.std
+
+
 # -- the CLI ------------------------------------------------------------------
 def _write_bag(path, experiment, twist_stamped=True, odom='odom', cmd='cmd_vel', pose_noise=None, truth=True):
     """``pose_noise`` (position m, yaw rad): also a pose sensor at rest at the origin with that

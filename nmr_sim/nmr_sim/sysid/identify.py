@@ -18,8 +18,9 @@ whole records; the covariance and the per-axis dead times on the fit's pieces of
 * uncertainty (one std per field): the Gauss-Newton covariance
   s^2 (J^T J)^-1 of the fitted coordinates, s^2 the weighted residual variance
   inflated by (1 + rho) / (1 - rho) for the coloured residual (fewer
-  independent samples), mapped to the fields by their Jacobian; the dead time's
-  std is its grid's rounding, step / sqrt 12; the noise's its sampling error
+  independent samples), of the coordinates and the dead time together (they
+  trade off), mapped to the fields by their Jacobian; the dead time's std at
+  least its grid's rounding, step / sqrt 12; the noise's its sampling error
   sigma / sqrt(2 n_eff);
 * per axis (v m/s, omega rad/s): R^2 and RMS of the noise-free prediction, the
   residual std, the static gain (steady odometry / command above the deadband:
@@ -103,8 +104,7 @@ def _result(problem: Problem, fit: ModelFit, costs: Dict[str, float]) -> Identif
     residual = {axis: whole.measured[axis] - simulated[axis][0] for axis in AXES}
     noise, noise_std, rho = _noise(fields, residual, problem.excited, _step(problem.experiments))
     fields.update(noise)
-    std = _coordinate_std(fit, rho)
-    std['command_delay'] = problem.step / math.sqrt(12.0)
+    std = _coordinate_std(fit, rho, problem.step)
     std.update(noise_std)
     axes = _axes(problem, fit, whole, residual, fields)
     return Identification(fit.inner_loop, fields, std, axes, dict(costs), predictions, list(problem.experiments))
@@ -147,17 +147,27 @@ def _noise(fields, residual, excited, dt: float):
     return values, {'wheel_speed_noise': sigma / math.sqrt(2.0 * max(samples, 1.0))}, rho
 
 
-def _coordinate_std(fit: ModelFit, rho: float) -> Dict[str, float]:
-    """One std per fitted field: Gauss-Newton covariance of the coordinates (on the fit's own
-    pieces of the records, whose Jacobian the fit has), mapped to the fields."""
+def _coordinate_std(fit: ModelFit, rho: float, step: float) -> Dict[str, float]:
+    """One std per fitted field and the dead time: the Gauss-Newton covariance of the coordinates
+    and the dead time together (on the fit's own pieces of the records, whose Jacobian the fit
+    has; the dead time's column a central difference over one grid ``step``, forward at 0),
+    mapped to the fields. Dead time and loop trade off: a covariance at the fitted dead time
+    gave harsh's pi_kp a std 1.6x too small over 8 noise seeds (0.8x with it) and the dead time
+    only its grid's rounding, step / sqrt 12 (2.9 ms against errors of 10-30 ms; now ~15 ms),
+    which stays its floor."""
     objective = fit.objective
     r, jacobian = objective.residual(fit.x), objective.jacobian(fit.x)
-    p = len(fit.x)
-    variance = float(r @ r) / max(len(r) - p, 1) * (1.0 + rho) / (1.0 - rho)
+    delays = np.array([max(fit.delay - step, 0.0), fit.delay + step])
+    before, after = objective.delay_residuals(fit.x, delays)
+    jacobian = np.column_stack((jacobian, (after - before) / (delays[1] - delays[0])))
+    n, p = jacobian.shape
+    variance = float(r @ r) / max(n - p, 1) * (1.0 + rho) / (1.0 - rho)
     covariance = variance * np.linalg.pinv(jacobian.T @ jacobian)
     f = field_jacobian(fit.coords, fit.x, objective.inertia)
-    field_cov = f @ covariance @ f.T
-    return {c.field: float(math.sqrt(max(field_cov[i, i], 0.0))) for i, c in enumerate(fit.coords)}
+    field_cov = f @ covariance[:-1, :-1] @ f.T
+    std = {c.field: float(math.sqrt(max(field_cov[i, i], 0.0))) for i, c in enumerate(fit.coords)}
+    std['command_delay'] = max(float(math.sqrt(max(covariance[-1, -1], 0.0))), step / math.sqrt(12.0))
+    return std
 
 
 def _static_gain(fields, axis: str) -> float:

@@ -85,6 +85,10 @@ class Objective:
         return np.stack([np.stack((np.sum(r[:, :split] ** 2, axis=1), np.sum(r[:, split:] ** 2, axis=1)))
                          for r in self._shifted_residuals(x, np.atleast_1d(delays))], axis=2)
 
+    def delay_residuals(self, x: np.ndarray, delays: np.ndarray) -> np.ndarray:
+        """Weighted residuals (D, n) of one candidate x (p,) at each dead time of ``delays`` (D,)."""
+        return np.array([r[0] for r in self._shifted_residuals(np.atleast_2d(x), np.atleast_1d(delays))])
+
     def _stencil(self, x: np.ndarray) -> tuple:
         """x and its p forward finite-difference neighbours x + h_i e_i (backward where that
         would pass the upper bound), as rows, and the signed steps h_i."""
