@@ -356,7 +356,7 @@ def _real_time_run(rate: float, duration: float, work: Path):
             'latency_p99_ms': float(np.percentile(latency, 99)), 'latency_max_ms': float(latency.max())}
 
 
-LATE_SHARE = 0.05   # periods published late that a rate may have and still count as kept up
+LATE_SHARE = 0.01   # periods published late that a rate may have and still count as kept up
 
 
 def bench_real_time(t: Table, work: Path, quick: bool):
@@ -364,7 +364,7 @@ def bench_real_time(t: Table, work: Path, quick: bool):
     periods apart by stamp (each period is published, late when its tick was: none should be),
     the periods published late and the delay from a period's time to the bag. The highest rate
     is the fastest with none missed and at most ``LATE_SHARE`` published late (a plant that falls
-    behind for good publishes every period too, ever later: 1,000 Hz here, 25-40 % late)."""
+    behind publishes every period too, ever later: 1,000 Hz here, 4-40 % late)."""
     j = _real_time_run(100.0, 8.0 if quick else 15.0, work / 'rt100')
     t.add('real time', '100 Hz period jitter p50, at subscriber', j['sub_p50_ms'], 'ms', j['sub_p50_ms'] / 10.0,
           'period 10 ms', detail=j)
