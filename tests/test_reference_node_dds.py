@@ -1,5 +1,5 @@
 """``reference_trajectory`` as a process: the latched path, the sample grid, start
-offset, and the hold after a bounded reference ends."""
+offset, the hold after a bounded reference ends, and a /clock reader that re-creates itself."""
 from __future__ import annotations
 
 
@@ -8,10 +8,12 @@ import pytest
 from geometry_msgs.msg import AccelStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.qos import DurabilityPolicy, QoSProfile
+from rosgraph_msgs.msg import Clock
 
 from nmr_msgs_util import conversions as conv
 from nmr_sim.studies.process_runner import NodeSpec
 from nmr_sim.reference import make_reference
+from ros_probe import wait_for_log
 
 pytestmark = pytest.mark.integration
 
@@ -107,3 +109,25 @@ def test_path_topic_holds_then_follows_each_path_from_the_current_state(nodes, p
     assert np.abs(np.diff(v)).max() < 2.0 * 0.02 * 1.01  # accel 2 m/s^2: v continuous at the switch
     assert tuple(xy[-1]) == pytest.approx(goal, abs=1e-9)
     assert nodes.log('reference_trajectory').count('new path') == 2
+
+
+def test_a_clock_reader_that_hears_nothing_from_a_publisher_is_re_created(nodes, probe):
+    """nmr_msgs_util.rematch: a lockstep reference whose /clock reader hears nothing while the
+    graph shows a /clock publisher re-creates the reader after 5 s; the new one delivers."""
+    nodes.start(NodeSpec('nmr_sim', 'reference_trajectory', 'reference_trajectory',
+                         {'use_sim_time': True, 'trajectory': 'circle', 'rate': 50.0, 'wait_for_subscribers': 1}))
+    samples = probe.subscribe(Odometry, 'reference', qos=100)
+    clock = probe.publisher(Clock, '/clock')
+    probe.wait_for_subscribers(clock)
+    # a publisher in the graph that sends nothing: as the plant's writer the reader never matched
+    assert wait_for_log(nodes, 'reference_trajectory', 'subscription re-created', timeout=20.0, probe=probe), \
+        nodes.log('reference_trajectory')
+    assert not samples.messages
+    probe.wait_for_subscribers(clock)
+    for _ in range(50):
+        clock.publish(Clock(clock=conv.ns_to_stamp(1_000_000_000)))
+        probe.spin_for(0.05)
+        if samples.messages:
+            break
+    assert probe.collect(samples, lambda ms: any(conv.stamp_to_ns(m.header.stamp) >= 1_000_000_000 for m in ms),
+                         timeout=10.0), len(samples.messages)

@@ -17,6 +17,7 @@ from nmr_msgs_util import conversions as conv
 from nmr_msgs_util.graph import node_of
 from nmr_msgs_util.node_main import flush, run_node
 from nmr_msgs_util.qos import stream_qos
+from nmr_msgs_util.rematch import SelfRematchingSubscription
 from nmr_msgs_util.ros_params import DataclassParameters, ParameterError, declare
 from nmr_msgs_util.time_jumps import describe_jump, watch_time_jumps
 from nmr_msgs_util.wait_report import WaitReport
@@ -115,7 +116,9 @@ class ReferenceNode(Node):
             self.get_logger().warning(f'no path yet: holding at the start pose until a nav_msgs/Path '
                                       f'arrives on {self.resolve_topic_name("path")}')
         if self._sim_time:
-            self.create_subscription(Clock, '/clock', self._on_clock, 10)
+            # the plant's /clock is the one lockstep stream no start gate covers (nmr_msgs_util.rematch)
+            self._clock_sub = SelfRematchingSubscription(
+                self, lambda callback: self.create_subscription(Clock, '/clock', callback, 10), self._on_clock)
         else:
             self.create_timer(1.0 / rate, self._on_timer)
         self.get_logger().info(f'{name}: {params}, duration {self.reference.duration} s')
