@@ -38,7 +38,9 @@ def stall(probe, proc, seconds: float = STALL_S) -> None:
 
 
 def test_stalled_plant_publishes_every_period_of_the_stall_late(nodes, probe):
-    nodes.start(NodeSpec('nmr_sim', 'diff_drive_sim', 'diff_drive_sim', {'preset': 'ideal', 'rate': RATE}))
+    # the command stays valid through the stall, even on a loaded machine
+    nodes.start(NodeSpec('nmr_sim', 'diff_drive_sim', 'diff_drive_sim',
+                         {'preset': 'ideal', 'rate': RATE, 'cmd_vel_timeout': 2.0}))
     cmd = probe.publisher(TwistStamped, 'cmd_vel')
     odom = probe.subscribe(Odometry, 'odom', 100)
     probe.wait_for_subscribers(cmd)
