@@ -27,7 +27,6 @@ class SelfRematchingSubscription:
 
     def __init__(self, node, create: Callable[[Callable], object], callback: Callable, after_s: float = REMATCH_S):
         self._node, self._create, self._callback, self._after_s = node, create, callback, after_s
-        self.recreated = 0
         self._heard = False
         self._subscribe()
         self._timer = node.create_timer(CHECK_S, self._check, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -54,7 +53,6 @@ class SelfRematchingSubscription:
             return
         self._node.destroy_subscription(self.subscription)
         self._subscribe()
-        self.recreated += 1
         self._node.get_logger().info(
             f'{topic}: no sample in {self._after_s:.0f} s from its {publishers} publisher(s) in the graph: '
             'subscription re-created, in case discovery missed the match (or the publisher has not started)')

@@ -195,6 +195,7 @@ class PlantNode(Node):
 
     def _start_real_time(self) -> None:
         self._last_tick_ns: Optional[int] = None
+        self._grid_ns = 0  # the timer's grid origin: the first tick's period (again after a clock jump)
         self._late = 0  # periods published late, by a tick after the one scheduled: reported when done
         self._start_ns = self.get_clock().now().nanoseconds
         self._jumps = watch_time_jumps(self, self._on_time_jump)
