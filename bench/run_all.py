@@ -342,7 +342,6 @@ def _real_time_run(rate: float, duration: float, work: Path):
     log_ns, stamp_ns = np.sort(log_ns), np.sort(stamp_ns)
     period = 1e9 / rate
     at_sub = np.abs(np.diff(log_ns) - period) * 1e-6       # ms
-    at_pub = np.abs(np.diff(stamp_ns) - period) * 1e-6
     span = (stamp_ns[-1] - stamp_ns[0]) * 1e-9
     expected = span * rate + 1
     missed = int(round(expected - len(stamp_ns)))
@@ -351,7 +350,6 @@ def _real_time_run(rate: float, duration: float, work: Path):
             'plant_periods': int(done.group(1)) if done else None,
             'plant_late': int(done.group(2)) if done else None,
             'sub_p50_ms': float(np.percentile(at_sub, 50)), 'sub_p99_ms': float(np.percentile(at_sub, 99)),
-            'pub_p50_ms': float(np.percentile(at_pub, 50)), 'pub_p99_ms': float(np.percentile(at_pub, 99)),
             'sub_max_ms': float(at_sub.max()), 'latency_p50_ms': float(np.percentile(latency, 50)),
             'latency_p99_ms': float(np.percentile(latency, 99)), 'latency_max_ms': float(latency.max())}
 

@@ -20,19 +20,21 @@ REMATCH_S = 5.0   # s with a publisher in the graph and no sample ever, before r
 
 
 class SelfRematchingSubscription:
-    """``create()`` (a subscription with ``callback``) while no sample has arrived yet and the
-    graph shows a publisher of its topic: re-created once that has lasted ``after_s`` (logged),
-    again each ``after_s``; watched no more from its first sample on (a later silence is a
-    publisher that paused or ended, not a missed match)."""
+    """``node.create_subscription(msg_type, topic, callback, qos)``, re-created while no sample
+    has arrived yet and the graph shows a publisher of its topic, once that has lasted
+    ``after_s`` (logged), again each ``after_s``; watched no more from its first sample on (a
+    later silence is a publisher that paused or ended, not a missed match)."""
 
-    def __init__(self, node, create: Callable[[Callable], object], callback: Callable, after_s: float = REMATCH_S):
-        self._node, self._create, self._callback, self._after_s = node, create, callback, after_s
+    def __init__(self, node, msg_type, topic: str, callback: Callable, qos, after_s: float = REMATCH_S):
+        self._node, self._after_s = node, after_s
+        self._args = (msg_type, topic, self._on_message, qos)
+        self._callback = callback
         self._heard = False
         self._subscribe()
         self._timer = node.create_timer(CHECK_S, self._check, clock=Clock(clock_type=ClockType.STEADY_TIME))
 
     def _subscribe(self) -> None:
-        self.subscription = self._create(self._on_message)
+        self.subscription = self._node.create_subscription(*self._args)
         self._since = time.monotonic()
 
     def _on_message(self, msg) -> None:

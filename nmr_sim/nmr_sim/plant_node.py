@@ -23,7 +23,7 @@ from nmr_msgs_util.time_jumps import describe_jump, watch_time_jumps
 from nmr_msgs_util.types import VelocityCommand
 from nmr_msgs_util.wait_report import WaitReport
 from nmr_sim.plant import DiffDrivePlant, PlantParams, PRESETS, params_from_preset
-from nmr_sim.plant.realtime import periods_due, tick_segments
+from nmr_sim.plant.realtime import periods_due, tick_period, tick_segments
 
 try:  # every real Jazzy install has tf2_msgs; PyPI has no wheel of it
     from tf2_msgs.msg import TFMessage
@@ -330,19 +330,14 @@ class PlantNode(Node):
         """Every period since the last one published, each stamped with its scheduled time
         (plant.realtime.periods_due): a late tick catches up the periods its timer skipped."""
         now = self.get_clock().now().nanoseconds
-        # this tick's period on the timer's own grid (rcl keeps next_call_time on it), read
-        # with some microseconds of error: rounded to the grid of the first tick
-        scheduled = now + self._timer.time_until_next_call() - self._dt_ns
-        if self._last_tick_ns is None:
+        first = self._last_tick_ns is None
+        scheduled = tick_period(now, self._timer.time_until_next_call(), self._dt_ns, None if first else self._grid_ns)
+        if first:
             self._grid_ns = scheduled
-        scheduled = min(now, self._grid_ns + round((scheduled - self._grid_ns) / self._dt_ns) * self._dt_ns)
-        if self._last_tick_ns is None:
-            stamps = [scheduled]
-        else:
-            stamps = periods_due(self._last_tick_ns, scheduled, self._dt_ns, self._cmd_timeout_ns)
-            self._late += max(0, len(stamps) - 1)
+        stamps = periods_due(self._last_tick_ns, scheduled, self._dt_ns, self._cmd_timeout_ns)
+        self._late += max(0, len(stamps) - 1)
         for stamp in stamps:
-            if self._last_tick_ns is not None:
+            if not first:
                 self._integrate(self._last_tick_ns, stamp)
                 self._steps += 1
             self._last_tick_ns = stamp

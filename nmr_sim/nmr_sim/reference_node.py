@@ -117,8 +117,7 @@ class ReferenceNode(Node):
                                       f'arrives on {self.resolve_topic_name("path")}')
         if self._sim_time:
             # the plant's /clock is the one lockstep stream no start gate covers (nmr_msgs_util.rematch)
-            self._clock_sub = SelfRematchingSubscription(
-                self, lambda callback: self.create_subscription(Clock, '/clock', callback, 10), self._on_clock)
+            self._clock_sub = SelfRematchingSubscription(self, Clock, '/clock', self._on_clock, 10)
         else:
             self.create_timer(1.0 / rate, self._on_timer)
         self.get_logger().info(f'{name}: {params}, duration {self.reference.duration} s')

@@ -1,5 +1,5 @@
 """What a real-time plant tick integrates (the elapsed time, the command while valid, zero after) and which periods it publishes."""
-from nmr_sim.plant.realtime import TickSegments, periods_due, tick_segments
+from nmr_sim.plant.realtime import TickSegments, periods_due, tick_period, tick_segments
 
 MS = 1_000_000
 TIMEOUT = 500 * MS
@@ -50,3 +50,18 @@ def test_a_tick_not_after_the_last_period_publishes_nothing_and_off_grid_ticks_a
     assert periods_due(100 * MS, 100 * MS, PERIOD, TIMEOUT) == []
     assert periods_due(100 * MS, 99 * MS, PERIOD, TIMEOUT) == []
     assert periods_due(100 * MS, 103 * MS, PERIOD, TIMEOUT) == [102 * MS, 103 * MS]
+
+
+def test_a_tick_belongs_to_the_period_before_the_timers_next_call_rounded_to_its_grid():
+    # first tick at 101.2 ms, next call at 120 ms (period 20 ms): period 100 ms, the grid's origin
+    assert tick_period(101_200_000, 18_800_000, 20 * MS, None) == 100 * MS
+    # a later tick read 30 us off the grid, 2.5 ms late: its period is 140 ms
+    assert tick_period(142_500_000, 17_530_000, 20 * MS, 100 * MS) == 140 * MS
+    # a tick three periods late (rcl skipped two): the period before the next call, 200 ms
+    assert tick_period(219_000_000, 1_000_000, 20 * MS, 100 * MS) == 200 * MS
+    # never after the tick itself
+    assert tick_period(100 * MS, 30 * MS, 20 * MS, None) == 100 * MS
+
+
+def test_the_first_tick_publishes_its_own_period():
+    assert periods_due(None, 100 * MS, PERIOD, TIMEOUT) == [100 * MS]

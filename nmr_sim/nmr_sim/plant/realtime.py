@@ -9,7 +9,7 @@ then stands still anyway, and minutes of substeps would stall the node again);
 the rest is dropped and reported.
 
 The plant publishes on its timer's grid, one state per period stamped with the
-period's scheduled time (``periods_due``). A tick that comes late, past one or
+period's scheduled time (``tick_period``, ``periods_due``). A tick that comes late, past one or
 more periods its timer then skipped, publishes each of those periods in turn,
 late but not lost: a subscriber sees a burst, the bag every period. Only periods
 beyond ``timeout`` of a stall are dropped (one state at the tick's own period
@@ -39,11 +39,25 @@ def tick_segments(last_tick_ns: int, now_ns: int, command_ns: Optional[int], tim
     return TickSegments(held, total - held, elapsed - total)
 
 
-def periods_due(last_ns: int, scheduled_ns: int, period_ns: int, timeout_ns: int) -> List[int]:
-    """Stamps (ns) a tick scheduled at ``scheduled_ns`` publishes after the period ``last_ns``:
-    every period of (last, scheduled] while within ``timeout`` of ``last``, then ``scheduled``
-    itself if it lies beyond (the interval up to it is then integrated up to the timeout,
-    ``tick_segments``). Nothing for a tick that is not after ``last``."""
+def tick_period(now_ns: int, until_next_ns: int, period_ns: int, grid_ns: Optional[int]) -> int:
+    """The period (ns) a timer tick at ``now_ns`` belongs to: the timer's next call time minus
+    one period (rcl keeps its next call on its grid, skipping the periods it missed), never
+    after ``now_ns``. Read with some microseconds of error, so rounded to the grid through
+    ``grid_ns`` (the first tick's period; None: this is the first tick)."""
+    raw = now_ns + until_next_ns - period_ns
+    if grid_ns is not None:
+        raw = grid_ns + round((raw - grid_ns) / period_ns) * period_ns
+    return min(now_ns, raw)
+
+
+def periods_due(last_ns: Optional[int], scheduled_ns: int, period_ns: int, timeout_ns: int) -> List[int]:
+    """Stamps (ns) a tick scheduled at ``scheduled_ns`` publishes after the period ``last_ns``
+    (None: the first tick, which publishes its own period): every period of (last, scheduled]
+    while within ``timeout`` of ``last``, then ``scheduled`` itself if it lies beyond (the
+    interval up to it is then integrated up to the timeout, ``tick_segments``). Nothing for a
+    tick that is not after ``last``."""
+    if last_ns is None:
+        return [scheduled_ns]
     if scheduled_ns <= last_ns:
         return []
     reach = min(scheduled_ns, last_ns + timeout_ns)

@@ -104,9 +104,13 @@ def _result(problem: Problem, fit: ModelFit, costs: Dict[str, float]) -> Identif
     residual = {axis: whole.measured[axis] - simulated[axis][0] for axis in AXES}
     noise, noise_std, rho = _noise(fields, residual, problem.excited, _step(problem.experiments))
     fields.update(noise)
-    std = _coordinate_std(fit, rho, problem.step)
+    # the fit's residuals at the dead times around its own (one simulation): the dead time's
+    # column of the covariance and each axis' own best dead time
+    delays = delay_grid(fit.delay, problem.step, REFINE, REFINE)
+    profile = fit.objective.delay_residuals(fit.x, delays)
+    std = _coordinate_std(fit, rho, delays, profile, problem.step)
     std.update(noise_std)
-    axes = _axes(problem, fit, whole, residual, fields)
+    axes = _axes(problem, fit, whole, residual, fields, delays, fit.objective.axis_costs(profile))
     return Identification(fit.inner_loop, fields, std, axes, dict(costs), predictions, list(problem.experiments))
 
 
@@ -147,19 +151,19 @@ def _noise(fields, residual, excited, dt: float):
     return values, {'wheel_speed_noise': sigma / math.sqrt(2.0 * max(samples, 1.0))}, rho
 
 
-def _coordinate_std(fit: ModelFit, rho: float, step: float) -> Dict[str, float]:
+def _coordinate_std(fit: ModelFit, rho: float, delays: np.ndarray, profile: np.ndarray, step: float) -> Dict[str, float]:
     """One std per fitted field and the dead time: the Gauss-Newton covariance of the coordinates
     and the dead time together (on the fit's own pieces of the records, whose Jacobian the fit
-    has; the dead time's column a central difference over one grid ``step``, forward at 0),
-    mapped to the fields. Dead time and loop trade off: a covariance at the fitted dead time
-    gave harsh's pi_kp a std 1.6x too small over 8 noise seeds (0.8x with it) and the dead time
-    only its grid's rounding, step / sqrt 12 (2.9 ms against errors of 10-30 ms; now ~15 ms),
-    which stays its floor."""
+    has; the dead time's column a central difference of ``profile``, the residuals at the grid
+    ``delays`` around the fit's, one-sided at the grid's end), mapped to the fields. Dead time
+    and loop trade off: a covariance at the fitted dead time gave harsh's pi_kp a std 1.6x too
+    small over 8 noise seeds (0.8x with it) and the dead time only its grid's rounding,
+    ``step`` / sqrt 12 (2.9 ms against errors of 10-30 ms; now ~15 ms), which stays its floor."""
     objective = fit.objective
     r, jacobian = objective.residual(fit.x), objective.jacobian(fit.x)
-    delays = np.array([max(fit.delay - step, 0.0), fit.delay + step])
-    before, after = objective.delay_residuals(fit.x, delays)
-    jacobian = np.column_stack((jacobian, (after - before) / (delays[1] - delays[0])))
+    here = int(np.argmin(np.abs(delays - fit.delay)))
+    lo, hi = max(here - 1, 0), min(here + 1, len(delays) - 1)
+    jacobian = np.column_stack((jacobian, (profile[hi] - profile[lo]) / (delays[hi] - delays[lo])))
     n, p = jacobian.shape
     variance = float(r @ r) / max(n - p, 1) * (1.0 + rho) / (1.0 - rho)
     covariance = variance * np.linalg.pinv(jacobian.T @ jacobian)
@@ -177,9 +181,9 @@ def _static_gain(fields, axis: str) -> float:
     return gain if axis == 'v' else gain / (1.0 + fields['odom_track_error'])
 
 
-def _axes(problem: Problem, fit: ModelFit, whole, residual, fields) -> Dict[str, Dict[str, float]]:
-    delays = delay_grid(fit.delay, problem.step, REFINE, REFINE)
-    costs = fit.objective.delay_costs(fit.x, delays)[:, 0, :]   # (axis, delay), on the fit's pieces
+def _axes(problem: Problem, fit: ModelFit, whole, residual, fields, delays: np.ndarray,
+          costs: np.ndarray) -> Dict[str, Dict[str, float]]:
+    """``costs`` (axis, delay): the fit's cost per axis at each of ``delays``, on its pieces."""
     out = {}
     for i, axis in enumerate(AXES):
         if axis not in problem.excited:

@@ -81,9 +81,12 @@ class Objective:
         On records with a uniform step that every dead time divides, one simulation: the dead
         time's steps shift the output (see ``simulate``); otherwise one per dead time."""
         x = np.atleast_2d(x)
+        return np.stack([self.axis_costs(r) for r in self._shifted_residuals(x, np.atleast_1d(delays))], axis=2)
+
+    def axis_costs(self, residuals: np.ndarray) -> np.ndarray:
+        """Per axis (v, omega) the cost (2, M) of weighted residual vectors (M, n)."""
         split = len(self.measured['v'])
-        return np.stack([np.stack((np.sum(r[:, :split] ** 2, axis=1), np.sum(r[:, split:] ** 2, axis=1)))
-                         for r in self._shifted_residuals(x, np.atleast_1d(delays))], axis=2)
+        return np.stack((np.sum(residuals[:, :split] ** 2, axis=1), np.sum(residuals[:, split:] ** 2, axis=1)))
 
     def delay_residuals(self, x: np.ndarray, delays: np.ndarray) -> np.ndarray:
         """Weighted residuals (D, n) of one candidate x (p,) at each dead time of ``delays`` (D,)."""
