@@ -346,7 +346,7 @@ class PlantNode(Node):
         if stamps and self._duration and (stamps[-1] - self._start_ns) * NS >= self._duration:
             self._flush()
             raise Completed(f'simulated {self._duration} s in {self._steps + 1} periods '
-                            f'({self._late} published late: the timer ran late)')
+                            f'({self._late} published late, by a tick behind its timer)')
 
     def _integrate(self, last_ns: int, now_ns: int) -> None:
         """The elapsed interval: the command while it is valid, then zero (see plant.realtime)."""
