@@ -28,6 +28,7 @@ contiguous slices sized for the batch simulator.
 """
 from __future__ import annotations
 
+import gc
 import logging
 import math
 from typing import Callable, List, Optional, Sequence, Tuple
@@ -148,7 +149,16 @@ def _connect(distributed, address: str, timeout: float):
     try:
         client = distributed.Client(address, timeout=timeout)
     except (OSError, ValueError, TypeError) as exc:
-        raise NmrError(f'--scheduler {address}: cannot reach a dask scheduler ({one_line(exc)})') from None
+        failure = one_line(exc)
+    else:
+        failure = None
+    if failure is not None:
+        # The half-built Client closes in its __del__. Collected later, at whatever allocation
+        # the collector picked, that ran inside the next Client's start and deadlocked on
+        # distributed's LoopRunner lock (the suite hung in 2 of 3 runs of test_distributed).
+        # So: no exception context keeps it alive, and it goes here.
+        gc.collect()
+        raise NmrError(f'--scheduler {address}: cannot reach a dask scheduler ({failure})')
     try:
         client.wait_for_workers(1, timeout=timeout)
     except (OSError, TimeoutError) as exc:
