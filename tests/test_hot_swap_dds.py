@@ -74,12 +74,18 @@ def test_law_swapped_in_at_speed_converges(nodes, probe, law):
             command = VelocityCommand(twist.linear.x, twist.angular.z)
         override.publish(conv.make_cmd_vel(command, probe.now_ns(), 'base_link', True))
 
-    assert probe.collect(errors, bool, timeout=30.0, every=drive_off), nodes.log('controller')
-    assert probe.collect(errors, lambda ms: stamp_s(ms[-1]) - stamp_s(ms[0]) > SETTLE_S + WINDOW_S,
+    def new_law(ms):
+        """The new law's errors: stamped after the kill (the killed controller's last samples
+        can still arrive after the clear; one of 7 mm once stood in for the swap's start)."""
+        return [m for m in ms if conv.stamp_to_ns(m.header.stamp) > killed]
+
+    assert probe.collect(errors, lambda ms: bool(new_law(ms)), timeout=30.0, every=drive_off), nodes.log('controller')
+    assert probe.collect(errors, lambda ms: stamp_s(ms[-1]) - stamp_s(new_law(ms)[0]) > SETTLE_S + WINDOW_S,
                          timeout=60.0), nodes.log('controller')
-    t0 = stamp_s(errors.messages[0])
-    start = position_error(errors.messages[0])
-    late = [position_error(m) for m in errors.messages if stamp_s(m) - t0 > SETTLE_S]
+    swapped = new_law(errors.messages)
+    t0 = stamp_s(swapped[0])
+    start = position_error(swapped[0])
+    late = [position_error(m) for m in swapped if stamp_s(m) - t0 > SETTLE_S]
     print(f'{law}: swapped in {start:.3f} m off, then at most {max(late) * 1000:.1f} mm')
     assert max(late) < BOUND_M.get(law, 0.04), (law, start, max(late), nodes.log('controller')[-2000:])
     # how far off depends on how long the process takes to start (the open-loop part)
