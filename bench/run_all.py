@@ -7,8 +7,8 @@ Sections (each figure with a ratio against a baseline measured in the same run):
   batch              robot-steps/s of ``nmr_sim.batch`` closed loops, every batch law, N = 1,000
                      and 10,000 on the MART path (baseline: the same law's per-step core loop)
   Monte Carlo        1,000 MART runs with randomised plants, per controller (ratio: to the 1 s target)
-  dask               Monte Carlo (4,000 MART runs of one law) and a 4,000-point sweep, --workers 2
-                     (a warm LocalCluster) against one process: the speed-up (best of 3), and the
+  dask               Monte Carlo (4,000 and 40,000 MART runs of one law) and sweeps of as many points, --workers 2
+                     (a warm LocalCluster) against one process: the speed-up (best of 3; 40,000: of 2), and the
                      cluster's start-up
   lockstep DDS       plant + reference + geometric tracker + recorder as processes; steps/s from
                      the recorder's wall-clock log times, first to last step (start-up excluded)
@@ -195,46 +195,47 @@ def _sweep_wall(args, out: Path) -> float:
 
 def bench_distributed(t: Table, work: Path, quick: bool):
     """Monte Carlo and a sweep in one process against ``--workers 2`` (a LocalCluster, warm: started
-    before the clock and reused, as a --scheduler cluster or an iterative study reuses it); best of 3
-    (quick: of 1) of each, alternating; the cluster's start-up separately."""
-    runs, duration, repeat = (2000, 10.0, 1) if quick else (4000, None, 3)
+    before the clock and reused, as a --scheduler cluster or an iterative study reuses it), for a
+    study of about 1 s and one of about 10 s in one process; best of 3 (the 10 s study: of 2; quick:
+    the small study, once), alternating; the cluster's start-up separately. The speed-up grows with
+    the study: each chunk pays the batch step's fixed cost (its Python and numpy calls) in full."""
     law = ['geometric_tracker']
-    points = '2000' if quick else '4000'
-    args = ['--random', points, '--vary', 'k_x=1:8', '--vary', 'deadband_linear=0:0.05',
-            '--vary', 'wheel_speed_noise=0.01:0.1', '--trajectory', 'mart', '--preset', 'mart_like',
-            '--controllers', 'geometric_tracker', '--duration', '10' if quick else '30', '--window', '5']
+    duration = 10.0 if quick else 30.0
+    studies = ((2000, 1),) if quick else ((4000, 3), (40000, 2))
     load = os.getloadavg()
     started = time.perf_counter()
     with ChunkRunner(workers=2) as runner:
         start_up = time.perf_counter() - started
         # warm-up: every worker imports the simulator (a cluster that is reused has done so)
         monte_carlo(runs=1000, controllers=law, duration=0.5, settle_time=0.0, runner=runner, chunk_size=500)
-        times = {k: [] for k in ('mc1', 'mc2', 'sw1', 'sw2', 'cpu1', 'cpu2')}
-        for _ in range(repeat):
-            cpu = time.process_time()
-            times['mc1'].append(monte_carlo(runs=runs, controllers=law, duration=duration)['execution']['wall_s'])
-            times['cpu1'].append(time.process_time() - cpu)
-            e = monte_carlo(runs=runs, controllers=law, duration=duration, runner=runner)['execution']
-            times['mc2'].append(e['wall_s'])
-            times['cpu2'].append(max(e['chunk_cpu_s']))   # one chunk per worker
-            times['sw1'].append(_sweep_wall(args, work / 'sweep1'))
-            times['sw2'].append(_sweep_wall(args + ['--scheduler', runner.address], work / 'sweep2'))
-    best = {k: min(v) for k, v in times.items()}
-    detail = {'times_s': times, 'start_up_s': start_up, 'load_average_before': load,
-              'load_average_after': os.getloadavg()}
-    label = f'{runs} MART runs ({law[0]}, {"10" if quick else "30"} s)'
-    t.add('dask', f'Monte Carlo {label}: 1 process', best['mc1'], 's', 1.0, 'itself', detail=detail)
-    t.add('dask', '  --workers 2 (warm LocalCluster)', best['mc2'], 's', best['mc1'] / best['mc2'],
-          '1 process (speed-up)', key='dask/monte_carlo', target='>= 1.8 x')
-    t.add('dask', '  CPU s: 1 process / the busier worker', f'{best["cpu1"]:.2f}/{best["cpu2"]:.2f}', 's',
-          best['cpu1'] / best['cpu2'], 'the speed-up CPU time allows')
-    t.add('dask', f'sweep, {points} random points: 1 process', best['sw1'], 's', 1.0, 'itself')
-    t.add('dask', '  --workers 2 (warm LocalCluster)', best['sw2'], 's', best['sw1'] / best['sw2'],
-          '1 process (speed-up)', key='dask/sweep', target='>= 1.8 x')
-    t.add('dask', '  LocalCluster start-up (2 workers)', start_up, 's', None, '')
-    t.add('dask', '  Monte Carlo incl. start-up', best['mc2'] + start_up, 's',
-          best['mc1'] / (best['mc2'] + start_up), '1 process (speed-up)')
-    t.add('dask', '  load average before / after', f'{load[0]:.2f}/{detail["load_average_after"][0]:.2f}', '')
+        for runs, repeat in studies:
+            args = ['--random', str(runs), '--vary', 'k_x=1:8', '--vary', 'deadband_linear=0:0.05',
+                    '--vary', 'wheel_speed_noise=0.01:0.1', '--trajectory', 'mart', '--preset', 'mart_like',
+                    '--controllers', law[0], '--duration', f'{duration:g}', '--window', '5']
+            times = {k: [] for k in ('mc1', 'mc2', 'sw1', 'sw2', 'cpu1', 'cpu2')}
+            for _ in range(repeat):
+                cpu = time.process_time()
+                times['mc1'].append(monte_carlo(runs=runs, controllers=law,
+                                                duration=duration)['execution']['wall_s'])
+                times['cpu1'].append(time.process_time() - cpu)
+                e = monte_carlo(runs=runs, controllers=law, duration=duration, runner=runner)['execution']
+                times['mc2'].append(e['wall_s'])
+                times['cpu2'].append(max(e['chunk_cpu_s']))   # one chunk per worker
+                times['sw1'].append(_sweep_wall(args, work / 'sweep1'))
+                times['sw2'].append(_sweep_wall(args + ['--scheduler', runner.address], work / 'sweep2'))
+            best = {k: min(v) for k, v in times.items()}
+            detail = {'times_s': times, 'start_up_s': start_up, 'load_average_before': load}
+            label = f'{runs:,} MART runs ({law[0]}, {duration:g} s)'
+            t.add('dask', f'Monte Carlo {label}: 1 process', best['mc1'], 's', 1.0, 'itself', detail=detail)
+            t.add('dask', '  --workers 2 (warm LocalCluster)', best['mc2'], 's', best['mc1'] / best['mc2'],
+                  '1 process (speed-up)', key=f'dask/monte_carlo/{runs}', target='>= 1.8 x')
+            t.add('dask', '  CPU s: 1 process / the busier worker', f'{best["cpu1"]:.2f}/{best["cpu2"]:.2f}', 's',
+                  best['cpu1'] / best['cpu2'], 'the speed-up CPU time allows')
+            t.add('dask', f'sweep, {runs:,} random points: 1 process', best['sw1'], 's', 1.0, 'itself')
+            t.add('dask', '  --workers 2 (warm LocalCluster)', best['sw2'], 's', best['sw1'] / best['sw2'],
+                  '1 process (speed-up)', key=f'dask/sweep/{runs}', target='>= 1.8 x')
+    t.add('dask', 'LocalCluster start-up (2 workers)', start_up, 's', None, '')
+    t.add('dask', 'load average before / after', f'{load[0]:.2f}/{os.getloadavg()[0]:.2f}', '')
 
 
 def bench_tune(t: Table, work: Path, evaluations: int):

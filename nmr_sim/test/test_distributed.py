@@ -51,6 +51,24 @@ def test_chunked_monte_carlo_on_a_cluster_is_identical_to_one_process(cluster):
         assert np.ptp(d['per_run']['max_error_m']) > 0.005, name
 
 
+def test_a_worker_reuses_freed_arrays_instead_of_faulting_them_in_anew(cluster):
+    """dask's nanny starts its workers with MALLOC_TRIM_THRESHOLD_=65536, which fixes glibc's mmap
+    threshold at 128 KiB: each larger array was mmap'd and faulted in page by page (a 20,000-robot
+    chunk ran 8x slower than in one process). Counted, not timed: 100 arrays of 1 MiB made and
+    freed in turn fault in about one array's pages once the worker's heap keeps them."""
+    def faults(size, progress):
+        import resource
+        import numpy
+        before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+        for _ in range(100):
+            numpy.ones(size)
+        return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
+
+    pages = 2 ** 20 // 4096   # of one array
+    counts = cluster.map(faults, [2 ** 17] * 4)
+    assert max(counts) < 10 * pages, f'page faults per 100 arrays of {pages} pages: {counts}'
+
+
 def test_chunked_sweep_on_a_cluster_is_identical_to_one_process(cluster, tmp_path):
     args = ['--random', '40', '--vary', 'wheel_speed_noise=0.01:0.1', '--vary', 'k_x=1:8',
             '--vary', 'initial_lateral=-0.05:0.05', '--preset', 'mart_like', '--trajectory', 'mart',

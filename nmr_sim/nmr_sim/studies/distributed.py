@@ -16,7 +16,8 @@ order, wherever the chunks ran:
   each host, every host with this workspace's packages importable).
 
 Workers call the chunk function with ``progress=None``; the runner's
-``progress(done, total)`` then counts finished chunks. Chunk functions must be
+``progress(done, total)`` then counts finished chunks. Before a worker's first chunk,
+``keep_freed_memory`` undoes the malloc trim threshold dask's nanny gives its workers. Chunk functions must be
 module-level (picklable) and deterministic, and their chunks plain data (numbers,
 strings, numpy arrays, dataclasses): a chunk's result must not depend on where it
 ran, which is what lets a study promise results identical to one process.
@@ -28,6 +29,8 @@ contiguous slices sized for the batch simulator.
 """
 from __future__ import annotations
 
+import ctypes
+import functools
 import gc
 import logging
 import math
@@ -41,6 +44,34 @@ MIN_CHUNK = 500
 CONNECT_TIMEOUT = 10.0
 
 Progress = Optional[Callable[[float, int], None]]
+
+# glibc's mallopt parameters (malloc.h) and the values a worker sets: arrays up to 32 MiB (glibc's
+# ceiling) come from the heap, and its top is given back to the system only past 256 MiB free
+M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3
+HEAP_MMAP_THRESHOLD, HEAP_TRIM_THRESHOLD = 32 * 2 ** 20, 256 * 2 ** 20
+
+
+@functools.lru_cache(maxsize=None)
+def keep_freed_memory() -> bool:
+    """Let this process's malloc reuse freed numpy arrays (once per process; True when set).
+
+    dask's nanny starts every worker, local or remote, with MALLOC_TRIM_THRESHOLD_=65536
+    (``distributed.nanny.pre-spawn-environ``). That also fixes glibc's mmap threshold at 128 KiB:
+    every temporary array from 16,384 doubles up is then mmap'd, faulted in page by page and
+    unmapped again. A batch step of 20,000 robots makes dozens of them: a Monte Carlo chunk of
+    20,000 ran 36 s instead of 4.4 s (20 M page faults instead of 4 k), so 2 workers were 4x
+    slower than one process. Not glibc (no ``mallopt``): nothing to do."""
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        return False
+    return bool(mallopt(M_MMAP_THRESHOLD, HEAP_MMAP_THRESHOLD) and mallopt(M_TRIM_THRESHOLD, HEAP_TRIM_THRESHOLD))
+
+
+def _on_worker(function: Callable, chunk, progress: Progress):
+    """A chunk on a cluster worker: the worker's heap set up first (``keep_freed_memory``)."""
+    keep_freed_memory()
+    return function(chunk, progress)
 
 
 def chunk_slices(total: int, workers: int = 1, chunk_size: int = 0, min_size: int = MIN_CHUNK) -> List[Tuple[int, int]]:
@@ -130,7 +161,7 @@ class ChunkRunner:
         if self._client is None:
             raise RuntimeError('enter the ChunkRunner (with ...) before mapping over a cluster')
         from distributed import as_completed
-        futures = self._client.map(function, chunks, [None] * total, pure=False)
+        futures = self._client.map(functools.partial(_on_worker, function), chunks, [None] * total, pure=False)
         for done, _ in enumerate(as_completed(futures), start=1):
             if progress is not None:
                 progress(done, total)
