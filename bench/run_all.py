@@ -413,7 +413,8 @@ def bench_fleet(t: Table, work: Path, sizes, duration: float, base=None, discove
         problems = cross_talk_problems(result)
         agg, cpu_bound = result['aggregate_steps_per_s'], result['cpu_bound_steps_per_s']
         row = {'robots': n, 'processes': result['processes'], 'discovery': result['discovery'],
-               'aggregate_steps_per_s': agg, 'cpu_ms_per_step': result['cpu_ms_per_step'],
+               'aggregate_steps_per_s': agg, 'span_steps_per_s': result['span_steps_per_s'],
+               'stepping_s': result['stepping_s'], 'cpu_ms_per_step': result['cpu_ms_per_step'],
                'cpu_bound_steps_per_s': cpu_bound, 'per_robot_mean': result['per_robot_steps_per_s_mean'],
                'per_robot_min': result['per_robot_steps_per_s_min'], 'wall_s': result['wall_s'],
                'first_step_after_s': result['first_step_after_s'],
@@ -424,8 +425,10 @@ def bench_fleet(t: Table, work: Path, sizes, duration: float, base=None, discove
         scaling.append(row)
         base = base or row
         how = 'server' if result['discovery']['ROS_DISCOVERY_SERVER'] else 'simple'
-        t.add('fleet', f'N = {n:>2} ({result["processes"]} processes, {how}), all robots', agg, 'steps/s',
-              agg / base['aggregate_steps_per_s'], 'N = 1')
+        t.add('fleet', f'N = {n:>2} ({result["processes"]} processes, {how}), all robots stepping', agg, 'steps/s',
+              agg / base['aggregate_steps_per_s'], 'N = 1', target='>= 0.5 x at N = 20')
+        t.add('fleet', f'N = {n:>2}, first to last step ({result["waves"]} wave(s), start-up of later waves in it)',
+              result['span_steps_per_s'], 'steps/s', result['span_steps_per_s'] / base['span_steps_per_s'], 'N = 1')
         t.add('fleet', f'N = {n:>2}, CPU {result["cpu_ms_per_step"]:.1f} ms/step: on free cores', cpu_bound, 'steps/s',
               cpu_bound / base['cpu_bound_steps_per_s'], 'N = 1')
         t.add('fleet', f'N = {n:>2}, per robot (mean / min)',

@@ -159,6 +159,30 @@ def test_start_up_is_timed_from_the_start_and_spread_per_wave():
     assert timing['wave_first_step_spread_s'] == [2.0, 45.5, 0.0]
 
 
+class _Usage:
+    """CPU seconds of all processes growing 1.5 s per wall second (UsageSampler.cpu_between)."""
+
+    @staticmethod
+    def cpu_between(start, end):
+        return 1.5 * (end - start)
+
+
+def test_fleet_throughput_leaves_out_the_start_up_of_every_wave():
+    """Two waves of two robots, 101 steps each over 10 s, the second wave 25 s after the first
+    (its start-up in between): 404 steps over 20 s of stepping, not over the 35 s span; the
+    third wave overlaps the second and is merged with it, not counted twice."""
+    def robot(first, last):
+        return {'rate': {'first_s': first, 'last_s': last, 'messages': 101, 'steps_per_s': 100 / (last - first)}}
+
+    rates = fleet._aggregate_rates([robot(100, 110), robot(101, 109), robot(125, 135), robot(126, 134)], _Usage, 2)
+    assert rates['stepping_s'] == 20.0
+    assert rates['aggregate_steps_per_s'] == 400 / 20.0
+    assert rates['span_steps_per_s'] == 400 / 35.0
+    assert rates['cpu_ms_per_step'] == pytest.approx(1e3 * 1.5 * 20.0 / 400)
+    overlapping = fleet._aggregate_rates([robot(100, 110), robot(105, 120), robot(118, 130)], _Usage, 1)
+    assert overlapping['stepping_s'] == 30.0
+
+
 def test_only_graph_introspecting_nodes_are_super_clients(tmp_path):
     lockstep = robot_scenario(Scenario(lockstep=True, duration=1.0), 1, bag_dir=tmp_path)
     real_time = robot_scenario(Scenario(lockstep=False, duration=1.0), 1, bag_dir=tmp_path)

@@ -198,18 +198,43 @@ def _evaluate_bag(s: Scenario, settle_time: float) -> Dict[str, object]:
     }
 
 
-def _aggregate_rates(robots: List[Dict[str, object]], usage: UsageSampler) -> Dict[str, float]:
-    """Steps/s of all robots from the first step of any to the last, and the fleet's CPU per
-    step in that span: the rate the fleet would reach on the host's cores alone
-    (``cpu_bound_steps_per_s``), whatever else the host runs meanwhile."""
+def _waves(robots: List[Dict[str, object]], wave: int) -> List[List[Dict[str, float]]]:
+    """The robots' step rates (``bag_step_rate``), grouped by the wave they started in."""
     rates = [r['rate'] for r in robots]
-    first, last = min(r['first_s'] for r in rates), max(r['last_s'] for r in rates)
+    return [rates[i:i + wave] for i in range(0, len(rates), wave)]
+
+
+def _stepping_windows(waves: List[List[Dict[str, float]]]) -> List[List[float]]:
+    """[first step, last step] (wall s) of each wave, overlapping ones merged: the spans in which
+    robots stepped, without the start-up of the waves after the first."""
+    merged: List[List[float]] = []
+    for first, last in sorted((min(r['first_s'] for r in w), max(r['last_s'] for r in w)) for w in waves):
+        if merged and first <= merged[-1][1]:
+            merged[-1][1] = max(merged[-1][1], last)
+        else:
+            merged.append([first, last])
+    return merged
+
+
+def _aggregate_rates(robots: List[Dict[str, object]], usage: UsageSampler, wave: int) -> Dict[str, float]:
+    """Steps/s of all robots while they step: every step over the waves' stepping spans (as N = 1's
+    rate is its first to last step: start-up excluded, each wave's as the first's), and over the
+    whole span from the first step of any robot to the last, the next waves' start-up included;
+    the fleet's CPU per step while stepping: the rate the fleet would reach on the host's cores
+    alone (``cpu_bound_steps_per_s``), whatever else the host runs meanwhile."""
+    waves = _waves(robots, wave)
+    rates = [r for w in waves for r in w]
+    windows = _stepping_windows(waves)
+    stepping = sum(last - first for first, last in windows)
+    span = windows[-1][1] - windows[0][0]
     total = sum(r['messages'] - 1 for r in rates)
-    cpu_per_step = usage.cpu_between(first, last) / total if total else float('nan')
+    cpu_per_step = sum(usage.cpu_between(*w) for w in windows) / total if total else float('nan')
     return {
         'per_robot_steps_per_s_mean': float(np.mean([r['steps_per_s'] for r in rates])),
         'per_robot_steps_per_s_min': float(np.min([r['steps_per_s'] for r in rates])),
-        'aggregate_steps_per_s': total / (last - first) if last > first else float('nan'),
+        'aggregate_steps_per_s': total / stepping if stepping > 0 else float('nan'),
+        'stepping_s': stepping,
+        'span_steps_per_s': total / span if span > 0 else float('nan'),
         'cpu_ms_per_step': 1e3 * cpu_per_step,
         'cpu_bound_steps_per_s': os.cpu_count() / cpu_per_step if cpu_per_step > 0 else float('nan'),
     }
@@ -218,9 +243,8 @@ def _aggregate_rates(robots: List[Dict[str, object]], usage: UsageSampler) -> Di
 def _start_up(robots: List[Dict[str, object]], wave: int, started_wall: float) -> Dict[str, object]:
     """Seconds from the fleet's start to the first robot's first step, and per wave from its
     first robot's first step to its last robot's first step: discovery within the wave."""
-    firsts = [r['rate']['first_s'] for r in robots]
-    waves = [firsts[i:i + wave] for i in range(0, len(firsts), wave)]
-    return {'first_step_after_s': min(firsts) - started_wall,
+    waves = [[r['first_s'] for r in w] for w in _waves(robots, wave)]
+    return {'first_step_after_s': min(min(w) for w in waves) - started_wall,
             'wave_first_step_spread_s': [max(w) - min(w) for w in waves]}
 
 
@@ -293,7 +317,7 @@ def run_fleet(n: int, base: Scenario, domain_id: int, work_dir: Path, timeout: f
                    for i, (k, s) in enumerate(zip(robots, scenarios))],
         'plants_stopped_after_done': hung_in_shutdown}
     if record:
-        result.update({**_aggregate_rates(result['robots'], usage), **_start_up(result['robots'], wave, started_wall)})
+        result.update({**_aggregate_rates(result['robots'], usage, wave), **_start_up(result['robots'], wave, started_wall)})
     return result
 
 
@@ -363,7 +387,8 @@ def _report(result: Dict[str, object], problems: List[str]) -> str:
     spreads = ', '.join(f'{s:.1f}' for s in result['wave_first_step_spread_s'])
     lines = [f'fleet: {result["robots_n"]} robots ({result["processes"]} processes, {how}), wall '
              f'{result["wall_s"]:.1f} s, per robot {result["per_robot_steps_per_s_mean"]:.0f} steps/s '
-             f'(min {result["per_robot_steps_per_s_min"]:.0f}), all robots {result["aggregate_steps_per_s"]:.0f} steps/s',
+             f'(min {result["per_robot_steps_per_s_min"]:.0f}), all robots {result["aggregate_steps_per_s"]:.0f} steps/s '
+             f'while stepping ({result["span_steps_per_s"]:.0f} first to last step, the start-up of later waves included)',
              f'start-up: first step {result["first_step_after_s"]:.1f} s after the start; first to last robot '
              f'stepping in each of {result["waves"]} wave(s): {spreads} s', *usage_lines(result),
              'cross-talk: ' + ('none' if not problems else '; '.join(problems))]
