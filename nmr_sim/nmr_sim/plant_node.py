@@ -290,11 +290,16 @@ class PlantNode(Node):
         self.get_logger().info(f'initialpose: robot put at x={x:.3f} m, y={y:.3f} m, yaw={yaw:.3f} rad, at rest')
 
     # -- publishing -------------------------------------------------------------
-    def _publish_state(self, stamp_ns: int) -> None:
+    def _publish_state(self, stamp_ns: int, measure_pose: bool = True) -> None:
+        """odom first, then pose_measurement (the inputs of the laws: in lockstep each step's critical
+        path starts here; pose_measurement first had cost a geometric chain 6 % of its steps/s),
+        then ground_truth, wheel_states and tf."""
         s = self.plant.state
         self._odom_pub.publish(conv.make_odometry(
             stamp_ns, self._odom_frame, self._base_frame, s.odom_x, s.odom_y, s.odom_yaw,
             s.odom_v, s.odom_omega, ODOM_POSE_COV, ODOM_TWIST_COV))
+        if measure_pose:
+            self._publish_pose_measurement(stamp_ns)
         self._truth_pub.publish(conv.make_odometry(
             stamp_ns, self._odom_frame, self._base_frame, s.x, s.y, s.yaw, s.v, s.omega))
         wheels = JointState()
@@ -341,7 +346,6 @@ class PlantNode(Node):
                 self._integrate(self._last_tick_ns, stamp)
                 self._steps += 1
             self._last_tick_ns = stamp
-            self._publish_pose_measurement(stamp)
             self._publish_state(stamp)
         if stamps and self._duration and (stamps[-1] - self._start_ns) * NS >= self._duration:
             self._flush()
@@ -367,7 +371,6 @@ class PlantNode(Node):
     def _publish_step(self) -> None:
         # the controller's inputs first (they start the critical path), /clock last: the
         # reference node publishes ahead of the clock, so it is off the critical path
-        self._publish_pose_measurement(self._sim_ns)
         self._publish_state(self._sim_ns)
         self._clock_pub.publish(Clock(clock=conv.ns_to_stamp(self._sim_ns)))
         self._published_at = time.monotonic()
@@ -378,7 +381,7 @@ class PlantNode(Node):
         self._sim_ns += self._dt_ns
         if self._duration and self._sim_ns * NS >= self._duration - 1e-12:
             self._clock_pub.publish(Clock(clock=conv.ns_to_stamp(self._sim_ns)))
-            self._publish_state(self._sim_ns)
+            self._publish_state(self._sim_ns, measure_pose=False)
             self._flush()
             raise Completed(f'simulated {self._sim_ns * NS:.3f} s in {self._steps} lockstep steps')
         self._publish_step()
