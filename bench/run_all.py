@@ -18,7 +18,7 @@ Sections (each figure with a ratio against a baseline measured in the same run):
   real time          period jitter of ground_truth at 100 Hz at the recorder, the delay from a
                      period's time to the bag, missed and late periods; the highest rate kept up
   fleet              N namespaced lockstep robots, each on its own clock, found through the
-                     fleet's own Fast DDS discovery server (baseline: N = 1)
+                     fleet's own Fast DDS discovery server (baseline: N = 1, the fastest of 3 runs)
   tune               every batch law tuned on harsh + MART (``tune`` defaults: 1,000 evaluations x 8
                      plant draws): evaluations per CPU second (ratio: 1,000 evaluations' CPU time
                      to the 10-minute mark), default vs tuned max error after 5 s, odometry and
@@ -408,11 +408,18 @@ def bench_fleet(t: Table, work: Path, sizes, duration: float, base=None, discove
     for n in sizes:
         scenario = Scenario(controller='geometric_tracker', trajectory='circle', preset='paper_deadband',
                             lockstep=True, rate=100.0, duration=duration)
-        with allocate_domain() as domain:
-            result = run_fleet(n, scenario, domain, work / f'fleet{n}', timeout=120.0 + 30.0 * n, discovery=discovery)
-        problems = cross_talk_problems(result)
+        # N = 1 steps for well under a second: the fastest of 3 runs is the baseline (one run had
+        # given 722 steps/s where others gave 1,200-1,300, and every ratio of that bench with it)
+        results = []
+        for attempt in range(3 if n == 1 else 1):
+            with allocate_domain() as domain:
+                results.append(run_fleet(n, scenario, domain, work / f'fleet{n}_{attempt}', timeout=120.0 + 30.0 * n,
+                                         discovery=discovery))
+        result = max(results, key=lambda r: r['aggregate_steps_per_s'])
+        problems = [p for r in results for p in cross_talk_problems(r)]
         agg, cpu_bound = result['aggregate_steps_per_s'], result['cpu_bound_steps_per_s']
         row = {'robots': n, 'processes': result['processes'], 'discovery': result['discovery'],
+               'runs_steps_per_s': [r['aggregate_steps_per_s'] for r in results],
                'aggregate_steps_per_s': agg, 'span_steps_per_s': result['span_steps_per_s'],
                'stepping_s': result['stepping_s'], 'cpu_ms_per_step': result['cpu_ms_per_step'],
                'cpu_bound_steps_per_s': cpu_bound, 'per_robot_mean': result['per_robot_steps_per_s_mean'],
