@@ -154,18 +154,29 @@ def test_twenty_random_plants_are_recovered():
     assert not failures, failures
 
 
+def linear_speed_deficit(p) -> float:
+    """The speed (m/s) a first-order wheel loop loses driving straight, deadband and Coulomb
+    friction together: v_out = k/(k + b) (v - deadband_linear - r F_c / k), k = J / tau."""
+    return p['deadband_linear'] + p['wheel_radius'] * p['coulomb_friction'] * p['velocity_time_constant'] / p['wheel_inertia']
+
+
 @pytest.mark.parametrize('law, gains', [('kanayama_tracker', KANAYAMA_1990), ('hgo_smc_tracker', None)])
 def test_a_closed_loop_run_is_recovered_within_25_percent(law, gains):
-    """A tracker's own run on the MART path, not an excitation. (Smooth commands do not tell lag
-    from dead time: the geometric tracker's, or Kanayama's at its default gains, identify only their
-    sum, 0.138 s for 0.13.)"""
+    """A tracker's own run on the MART path, not an excitation. Smooth commands do not tell lag
+    from dead time (the geometric tracker's, or Kanayama's at its default gains, identify only their
+    sum, 0.138 s for 0.13), nor the linear deadband from Coulomb friction: on the MART path both
+    wheels turn forwards, where friction only takes r F_c / k off the speed, as the deadband does.
+    So the check is on that sum (truth 0.0167 m/s; Kanayama's fit, seeds 1-6: 0.0165-0.0172,
+    with the deadband alone 0.0147-0.0172 and F_c 0-0.59 N m for 2)."""
     truth = params_from_preset('mart_like', command_delay=DEAD_TIME)
     rec = Recording(DiffDrivePlant(truth, seed=4))
     run_closed_loop(law_class(law)() if gains is None else law_class(law)(gains), rec, make_reference('mart'), 60.0, DT)
     result = identify([rec.experiment()], base_of(truth), try_pi=False)
     print({k: result.fields[k] for k in result.std})
-    check(result, truth, relative=0.25, tolerance={'deadband_linear': 0.005, 'deadband_angular': 0.25 * truth.deadband_angular},
+    check(result, truth, relative=0.25, tolerance={'deadband_angular': 0.25 * truth.deadband_angular},
           dead_time=max(STEP, 0.25 * DEAD_TIME))
+    fitted, true = linear_speed_deficit(result.fields), linear_speed_deficit(dataclasses.asdict(truth))
+    assert abs(fitted - true) <= 0.002, (fitted, true, result.fields['deadband_linear'], result.fields['coulomb_friction'])
 
 
 def test_a_dead_time_that_trades_off_with_the_lag_is_reported_uncertain(presets):
