@@ -157,7 +157,8 @@ def test_twenty_random_plants_are_recovered():
 def linear_speed_deficit(p) -> float:
     """The speed (m/s) a first-order wheel loop loses driving straight, deadband and Coulomb
     friction together: v_out = k/(k + b) (v - deadband_linear - r F_c / k), k = J / tau."""
-    return p['deadband_linear'] + p['wheel_radius'] * p['coulomb_friction'] * p['velocity_time_constant'] / p['wheel_inertia']
+    friction = p['wheel_radius'] * p['coulomb_friction'] * p['velocity_time_constant'] / p['wheel_inertia']
+    return p['deadband_linear'] + friction
 
 
 @pytest.mark.parametrize('law, gains', [('kanayama_tracker', KANAYAMA_1990), ('hgo_smc_tracker', None)])

@@ -17,8 +17,8 @@ order, wherever the chunks ran:
 
 Workers call the chunk function with ``progress=None``; the runner's
 ``progress(done, total)`` then counts finished chunks. Before a worker's first chunk,
-``keep_freed_memory`` undoes the malloc trim threshold dask's nanny gives its workers. Chunk functions must be
-module-level (picklable) and deterministic, and their chunks plain data (numbers,
+``keep_freed_memory`` undoes the malloc trim threshold dask's nanny gives its workers.
+Chunk functions must be module-level (picklable) and deterministic, and their chunks plain data (numbers,
 strings, numpy arrays, dataclasses): a chunk's result must not depend on where it
 ran, which is what lets a study promise results identical to one process.
 

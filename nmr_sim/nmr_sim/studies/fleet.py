@@ -317,7 +317,8 @@ def run_fleet(n: int, base: Scenario, domain_id: int, work_dir: Path, timeout: f
                    for i, (k, s) in enumerate(zip(robots, scenarios))],
         'plants_stopped_after_done': hung_in_shutdown}
     if record:
-        result.update({**_aggregate_rates(result['robots'], usage, wave), **_start_up(result['robots'], wave, started_wall)})
+        result.update({**_aggregate_rates(result['robots'], usage, wave),
+                       **_start_up(result['robots'], wave, started_wall)})
     return result
 
 
@@ -387,8 +388,9 @@ def _report(result: Dict[str, object], problems: List[str]) -> str:
     spreads = ', '.join(f'{s:.1f}' for s in result['wave_first_step_spread_s'])
     lines = [f'fleet: {result["robots_n"]} robots ({result["processes"]} processes, {how}), wall '
              f'{result["wall_s"]:.1f} s, per robot {result["per_robot_steps_per_s_mean"]:.0f} steps/s '
-             f'(min {result["per_robot_steps_per_s_min"]:.0f}), all robots {result["aggregate_steps_per_s"]:.0f} steps/s '
-             f'while stepping ({result["span_steps_per_s"]:.0f} first to last step, the start-up of later waves included)',
+             f'(min {result["per_robot_steps_per_s_min"]:.0f}), all robots {result["aggregate_steps_per_s"]:.0f} '
+             f'steps/s while stepping ({result["span_steps_per_s"]:.0f} first to last step, the start-up of '
+             'later waves included)',
              f'start-up: first step {result["first_step_after_s"]:.1f} s after the start; first to last robot '
              f'stepping in each of {result["waves"]} wave(s): {spreads} s', *usage_lines(result),
              'cross-talk: ' + ('none' if not problems else '; '.join(problems))]
