@@ -25,8 +25,9 @@ Sections (each figure with a ratio against a baseline measured in the same run):
                      truth (ratio: default / tuned); full bench only, about 4 CPU minutes per law
 
 Timings are wall-clock on a shared machine: other processes make them noisy.
-``--quick`` runs a reduced set (about a minute); the default takes about 6 minutes (the
-20-robot fleet alone about 3.5) plus the tune section (about 16 CPU minutes; ``--no-tune`` skips it).
+``--quick`` runs a reduced set (about a minute); the default takes about 5 minutes on this
+project's 2 cores (the 20-robot fleet alone about 1, the dask section about 1.5) plus the tune
+section (about 16 CPU minutes; ``--no-tune`` skips it).
 """
 from __future__ import annotations
 
