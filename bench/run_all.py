@@ -225,7 +225,8 @@ def bench_distributed(t: Table, work: Path, quick: bool):
                 times['sw1'].append(_sweep_wall(args, work / 'sweep1'))
                 times['sw2'].append(_sweep_wall(args + ['--scheduler', runner.address], work / 'sweep2'))
             best = {k: min(v) for k, v in times.items()}
-            detail = {'times_s': times, 'start_up_s': start_up, 'load_average_before': load}
+            detail = {'times_s': times, 'start_up_s': start_up, 'load_average_before': load,
+                      'load_average_after': os.getloadavg()}
             label = f'{runs:,} MART runs ({law[0]}, {duration:g} s)'
             t.add('dask', f'Monte Carlo {label}: 1 process', best['mc1'], 's', 1.0, 'itself', detail=detail)
             t.add('dask', '  --workers 2 (warm LocalCluster)', best['mc2'], 's', best['mc1'] / best['mc2'],

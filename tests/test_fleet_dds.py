@@ -169,8 +169,8 @@ class _Usage:
 
 def test_fleet_throughput_leaves_out_the_start_up_of_every_wave():
     """Two waves of two robots, 101 steps each over 10 s, the second wave 25 s after the first
-    (its start-up in between): 404 steps over 20 s of stepping, not over the 35 s span; the
-    third wave overlaps the second and is merged with it, not counted twice."""
+    (its start-up in between): 400 steps over 20 s of stepping, not over the 35 s span. Waves
+    that overlap (one robot each, 100-110, 105-120, 118-130 s) count their overlap once: 30 s."""
     def robot(first, last):
         return {'rate': {'first_s': first, 'last_s': last, 'messages': 101, 'steps_per_s': 100 / (last - first)}}
 

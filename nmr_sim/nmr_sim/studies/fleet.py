@@ -222,9 +222,8 @@ def _aggregate_rates(robots: List[Dict[str, object]], usage: UsageSampler, wave:
     whole span from the first step of any robot to the last, the next waves' start-up included;
     the fleet's CPU per step while stepping: the rate the fleet would reach on the host's cores
     alone (``cpu_bound_steps_per_s``), whatever else the host runs meanwhile."""
-    waves = _waves(robots, wave)
-    rates = [r for w in waves for r in w]
-    windows = _stepping_windows(waves)
+    rates = [r['rate'] for r in robots]
+    windows = _stepping_windows(_waves(robots, wave))
     stepping = sum(last - first for first, last in windows)
     span = windows[-1][1] - windows[0][0]
     total = sum(r['messages'] - 1 for r in rates)
